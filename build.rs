@@ -1,1 +1,296 @@
-fn main() {}
+//! Reads every model description under `modelDescription/` with quick-xml + serde and
+//! generates the Rust variable tables (value references, types, causalities,
+//! variabilities, units, start values), so that code and XML cannot drift.
+//! It also checks the XML's ModelStructure against its variables.
+
+use serde::Deserialize;
+use std::collections::{BTreeMap, HashSet};
+use std::fmt::Write as _;
+use std::path::Path;
+
+#[derive(Deserialize)]
+struct Fmd {
+    #[serde(rename = "@guid")]
+    guid: String,
+    #[serde(rename = "CoSimulation")]
+    co_simulation: CoSimulation,
+    #[serde(rename = "TypeDefinitions", default)]
+    type_definitions: Option<TypeDefinitions>,
+    #[serde(rename = "LogCategories", default)]
+    log_categories: Option<LogCategories>,
+    #[serde(rename = "ModelVariables")]
+    model_variables: ModelVariables,
+    #[serde(rename = "ModelStructure")]
+    model_structure: ModelStructure,
+}
+
+#[derive(Deserialize)]
+struct CoSimulation {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: String,
+}
+
+#[derive(Deserialize)]
+struct TypeDefinitions {
+    #[serde(rename = "SimpleType", default)]
+    simple_types: Vec<SimpleType>,
+}
+
+#[derive(Deserialize)]
+struct SimpleType {
+    #[serde(rename = "@name")]
+    name: String,
+    #[serde(rename = "Enumeration")]
+    enumeration: Option<EnumerationType>,
+}
+
+#[derive(Deserialize)]
+struct EnumerationType {
+    #[serde(rename = "Item", default)]
+    items: Vec<Item>,
+}
+
+#[derive(Deserialize)]
+struct Item {
+    #[serde(rename = "@name")]
+    name: String,
+    #[serde(rename = "@value")]
+    value: i32,
+}
+
+#[derive(Deserialize)]
+struct LogCategories {
+    #[serde(rename = "Category", default)]
+    categories: Vec<Category>,
+}
+
+#[derive(Deserialize)]
+struct Category {
+    #[serde(rename = "@name")]
+    name: String,
+}
+
+#[derive(Deserialize)]
+struct ModelVariables {
+    #[serde(rename = "ScalarVariable", default)]
+    variables: Vec<ScalarVariable>,
+}
+
+#[derive(Deserialize)]
+struct ScalarVariable {
+    #[serde(rename = "@name")]
+    name: String,
+    #[serde(rename = "@valueReference")]
+    value_reference: u32,
+    #[serde(rename = "@causality", default)]
+    causality: Option<String>,
+    #[serde(rename = "@variability", default)]
+    variability: Option<String>,
+    #[serde(rename = "Real")]
+    real: Option<TypeAttrs>,
+    #[serde(rename = "Integer")]
+    integer: Option<TypeAttrs>,
+    #[serde(rename = "Boolean")]
+    boolean: Option<TypeAttrs>,
+    #[serde(rename = "String")]
+    string: Option<TypeAttrs>,
+    #[serde(rename = "Enumeration")]
+    enumeration: Option<TypeAttrs>,
+}
+
+#[derive(Deserialize, Default)]
+struct TypeAttrs {
+    #[serde(rename = "@start", default)]
+    start: Option<String>,
+    #[serde(rename = "@unit", default)]
+    unit: Option<String>,
+    #[serde(rename = "@declaredType", default)]
+    declared_type: Option<String>,
+}
+
+#[derive(Deserialize)]
+struct ModelStructure {
+    #[serde(rename = "Outputs", default)]
+    outputs: Option<Unknowns>,
+    #[serde(rename = "InitialUnknowns", default)]
+    initial_unknowns: Option<Unknowns>,
+}
+
+#[derive(Deserialize)]
+struct Unknowns {
+    #[serde(rename = "Unknown", default)]
+    unknowns: Vec<Unknown>,
+}
+
+#[derive(Deserialize)]
+struct Unknown {
+    #[serde(rename = "@index")]
+    index: usize,
+    #[serde(rename = "@dependencies", default)]
+    dependencies: Option<String>,
+}
+
+fn camel(s: &str) -> String {
+    let mut c = s.chars();
+    match c.next() {
+        Some(f) => f.to_uppercase().collect::<String>() + c.as_str(),
+        None => String::new(),
+    }
+}
+
+fn fail(file: &Path, msg: String) -> ! {
+    panic!("{}: {}", file.display(), msg)
+}
+
+fn generate(file: &Path, module: &str, out: &mut String) {
+    let text = std::fs::read_to_string(file).unwrap_or_else(|e| fail(file, format!("cannot read: {e}")));
+    let fmd: Fmd = quick_xml::de::from_str(&text).unwrap_or_else(|e| fail(file, format!("cannot parse: {e}")));
+
+    let enums: BTreeMap<String, Vec<(i32, String)>> = fmd
+        .type_definitions
+        .map(|t| t.simple_types)
+        .unwrap_or_default()
+        .into_iter()
+        .filter_map(|st| st.enumeration.map(|e| (st.name, e.items.into_iter().map(|i| (i.value, i.name)).collect())))
+        .collect();
+
+    let vars = &fmd.model_variables.variables;
+    let mut seen: HashSet<(&str, u32)> = HashSet::new();
+    let mut names: HashSet<&str> = HashSet::new();
+    let _ = writeln!(out, "/// Generated from `{}` by build.rs.", file.display());
+    let _ = writeln!(out, "#[allow(dead_code)]\npub mod {module} {{");
+    let _ = writeln!(out, "    use crate::model::*;");
+    let _ = writeln!(out, "    pub const GUID: &str = {:?};", fmd.guid);
+    let _ = writeln!(out, "    pub const MODEL_IDENTIFIER: &str = {:?};", fmd.co_simulation.model_identifier);
+    let cats: Vec<String> =
+        fmd.log_categories.map(|l| l.categories.into_iter().map(|c| c.name).collect()).unwrap_or_default();
+    let _ = writeln!(out, "    pub const LOG_CATEGORIES: &[&str] = &{cats:?};");
+    let mut table = String::new();
+    let mut consts = String::new();
+    let mut lookup: BTreeMap<&str, Vec<(u32, usize)>> = BTreeMap::new();
+    for (i, v) in vars.iter().enumerate() {
+        let (ty, attrs) = if let Some(a) = &v.real {
+            ("Real", a)
+        } else if let Some(a) = &v.integer {
+            ("Integer", a)
+        } else if let Some(a) = &v.boolean {
+            ("Boolean", a)
+        } else if let Some(a) = &v.string {
+            ("String", a)
+        } else if let Some(a) = &v.enumeration {
+            ("Enumeration", a)
+        } else {
+            fail(file, format!("variable {} has no type element", v.name))
+        };
+        let accessor = if ty == "Enumeration" { "Integer" } else { ty };
+        if !seen.insert((accessor, v.value_reference)) {
+            fail(file, format!("value reference {} used twice for {accessor}", v.value_reference));
+        }
+        if !names.insert(&v.name) {
+            fail(file, format!("variable name {} used twice", v.name));
+        }
+        lookup.entry(accessor).or_default().push((v.value_reference, i));
+        let causality = match v.causality.as_deref().unwrap_or("local") {
+            "parameter" => "Parameter",
+            "calculatedParameter" => "CalculatedParameter",
+            "input" => "Input",
+            "output" => "Output",
+            "local" => "Local",
+            "independent" => "Independent",
+            c => fail(file, format!("{}: unknown causality {c}", v.name)),
+        };
+        let variability = match v.variability.as_deref().unwrap_or("continuous") {
+            "constant" => "Constant",
+            "fixed" => "Fixed",
+            "tunable" => "Tunable",
+            "discrete" => "Discrete",
+            "continuous" => "Continuous",
+            c => fail(file, format!("{}: unknown variability {c}", v.name)),
+        };
+        let start = match (&attrs.start, ty) {
+            (None, _) => "Start::None".to_string(),
+            (Some(s), "Real") => {
+                let x: f64 = s.parse().unwrap_or_else(|_| fail(file, format!("{}: bad start {s}", v.name)));
+                format!("Start::Real({x:?})")
+            }
+            (Some(s), "Integer" | "Enumeration") => {
+                let x: i32 = s.parse().unwrap_or_else(|_| fail(file, format!("{}: bad start {s}", v.name)));
+                format!("Start::Integer({x})")
+            }
+            (Some(s), "Boolean") => match s.as_str() {
+                "true" | "1" => "Start::Boolean(true)".into(),
+                "false" | "0" => "Start::Boolean(false)".into(),
+                _ => fail(file, format!("{}: bad start {s}", v.name)),
+            },
+            (Some(s), _) => format!("Start::String({s:?})"),
+        };
+        let items = match (ty, &attrs.declared_type) {
+            ("Enumeration", Some(d)) => {
+                let it = enums.get(d).unwrap_or_else(|| fail(file, format!("{}: unknown type {d}", v.name)));
+                let body: Vec<String> = it.iter().map(|(val, n)| format!("({val}, {n:?})")).collect();
+                format!("&[{}]", body.join(", "))
+            }
+            ("Enumeration", None) => fail(file, format!("{}: enumeration without declaredType", v.name)),
+            _ => "&[]".into(),
+        };
+        let unit = attrs.unit.clone().unwrap_or_default();
+        let _ = writeln!(
+            table,
+            "        Variable {{ name: {:?}, value_reference: {}, var_type: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, unit: {unit:?}, start: {start}, items: {items} }},",
+            v.name, v.value_reference
+        );
+        let _ = writeln!(consts, "        pub const {}: usize = {i};", v.name.to_uppercase());
+        if ty == "Enumeration" {
+            if let Some(d) = &attrs.declared_type {
+                for (val, n) in &enums[d] {
+                    let _ = writeln!(consts, "        pub const {}_{}: i32 = {val};", v.name.to_uppercase(), n.to_uppercase());
+                }
+                let _ = camel(d);
+            }
+        }
+    }
+    // ModelStructure checks: each output listed once in Outputs, indices point to outputs,
+    // dependencies point to inputs.
+    let outputs: Vec<usize> =
+        vars.iter().enumerate().filter(|(_, v)| v.causality.as_deref() == Some("output")).map(|(i, _)| i + 1).collect();
+    for (section, list) in [("Outputs", &fmd.model_structure.outputs), ("InitialUnknowns", &fmd.model_structure.initial_unknowns)] {
+        let listed: Vec<usize> = list.as_ref().map(|u| u.unknowns.iter().map(|x| x.index).collect()).unwrap_or_default();
+        if section == "Outputs" && listed != outputs {
+            fail(file, format!("ModelStructure/Outputs lists {listed:?}, the outputs are {outputs:?}"));
+        }
+        for u in list.iter().flat_map(|u| u.unknowns.iter()) {
+            for d in u.dependencies.as_deref().unwrap_or("").split_whitespace() {
+                let d: usize = d.parse().unwrap_or_else(|_| fail(file, format!("{section}: bad dependency {d}")));
+                let ok = vars.get(d.wrapping_sub(1)).map(|v| v.causality.as_deref() == Some("input")).unwrap_or(false);
+                if !ok {
+                    fail(file, format!("{section}: unknown {} depends on {d}, which is not an input", u.index));
+                }
+            }
+        }
+    }
+    let _ = writeln!(out, "    pub static VARIABLES: &[Variable] = &[\n{table}    ];");
+    let _ = writeln!(out, "    /// Table indices of the variables, by name.\n    pub mod idx {{\n{consts}    }}");
+    let _ = writeln!(out, "    fn lookup(accessor: VarType, vr: u32) -> Option<usize> {{\n        match (accessor, vr) {{");
+    for (accessor, list) in &lookup {
+        for (vr, i) in list {
+            let _ = writeln!(out, "            (VarType::{accessor}, {vr}) => Some({i}),");
+        }
+    }
+    let _ = writeln!(out, "            _ => None,\n        }}\n    }}");
+    let _ = writeln!(
+        out,
+        "    pub static DESCRIPTION: Description = Description {{ model_identifier: MODEL_IDENTIFIER, guid: GUID, log_categories: LOG_CATEGORIES, variables: VARIABLES, lookup }};"
+    );
+    let _ = writeln!(out, "}}");
+}
+
+fn main() {
+    let mut out = String::new();
+    for (file, module) in [("modelDescription/modelDescription.xml", "dynamic_stall")] {
+        println!("cargo:rerun-if-changed={file}");
+        generate(Path::new(file), module, &mut out);
+    }
+    let dest = Path::new(&std::env::var("OUT_DIR").expect("OUT_DIR")).join("variables.rs");
+    std::fs::write(&dest, out).expect("write generated variables");
+    println!("cargo:rerun-if-changed=build.rs");
+}

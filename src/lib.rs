@@ -1,1 +1,24 @@
-//! placeholder
+//! DynamicStall: an FMI 2.0 Co-Simulation FMU of dynamic-stall aerodynamics for a
+//! 2-D airfoil in pitch, plunge and pulsating flow, after Laxman & Venkatesan,
+//! "Chaotic Response of an Airfoil due to Aeroelastic Coupling and Dynamic Stall",
+//! J. Aircraft 44(4), 2007 (DOI 10.2514/1.24587).
+//!
+//! Crate map — data flows one way, host → `fmi2` → model → `kinematics` → `aero` → `ode`:
+//! - [`fmi2`]: the only unsafe code: C types, the exported `fmi2*` functions
+//!   (catch_unwind, state mask, null checks), logger, FMU states. Generic over [`model::Model`].
+//! - [`model`]: what the layer needs of a model; [`variables`]: the tables `build.rs`
+//!   generates from `modelDescription/`; [`registry`]: GUID → model.
+//! - [`slave`]: the DynamicStall model: parameters, inputs, substeps, outputs, state.
+//! - [`kinematics`]: rates from the inputs or from sampled inputs and host derivatives.
+//! - [`aero`]: the physics, no FMI in sight.
+//! - [`ode`]: RK4; [`state_codec`]: the byte form of FMU states.
+
+pub mod aero;
+pub mod fmi2;
+pub mod kinematics;
+pub mod model;
+pub mod ode;
+pub mod registry;
+pub mod slave;
+pub mod state_codec;
+pub mod variables;

@@ -1,0 +1,1 @@
+//! stub (lead), replaced by the aero work

@@ -1,0 +1,537 @@
+//! One FMU instance as the FMI layer sees it: the standard's state machine, the
+//! variable-access rules of FMI 2.0, logging, time keeping and FMU states — around a
+//! model that knows none of it. Everything here is safe Rust on Rust values; the C
+//! pointers are turned into slices in `exports.rs` before any of it runs.
+
+use super::logger::{CallLog, Logger, LOG_ALL};
+use super::types::fmi2Status::{self, *};
+use crate::model::{Causality, Environment, Model, ModelError, VarType, Variability, Variable};
+use crate::state_codec::{checksum, Reader, Writer};
+use std::ffi::CString;
+
+/// The states of the FMI 2.0 Co-Simulation state machine, as bits of a mask.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum MachineState {
+    Instantiated = 1 << 0,
+    InitializationMode = 1 << 1,
+    StepComplete = 1 << 2,
+    StepFailed = 1 << 3,
+    StepCanceled = 1 << 4,
+    Terminated = 1 << 5,
+    Error = 1 << 6,
+    Fatal = 1 << 7,
+}
+
+impl MachineState {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Instantiated => "Instantiated",
+            Self::InitializationMode => "InitializationMode",
+            Self::StepComplete => "StepComplete",
+            Self::StepFailed => "StepFailed",
+            Self::StepCanceled => "StepCanceled",
+            Self::Terminated => "Terminated",
+            Self::Error => "Error",
+            Self::Fatal => "Fatal",
+        }
+    }
+    fn code(self) -> u32 {
+        self as u32
+    }
+    fn from_code(c: u32) -> Option<Self> {
+        [
+            Self::Instantiated,
+            Self::InitializationMode,
+            Self::StepComplete,
+            Self::StepFailed,
+            Self::StepCanceled,
+            Self::Terminated,
+            Self::Error,
+            Self::Fatal,
+        ]
+        .into_iter()
+        .find(|s| s.code() == c)
+    }
+}
+
+/// The states each function may be called in (FMI 2.0, section 4.2.4, Co-Simulation).
+pub mod mask {
+    use super::MachineState::*;
+    const fn m(states: &[super::MachineState]) -> u32 {
+        let mut bits = 0;
+        let mut i = 0;
+        while i < states.len() {
+            bits |= states[i] as u32;
+            i += 1;
+        }
+        bits
+    }
+    pub const ANY_BUT_FATAL: u32 =
+        m(&[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const SET_DEBUG_LOGGING: u32 = ANY_BUT_FATAL;
+    pub const FREE_INSTANCE: u32 = ANY_BUT_FATAL | Fatal as u32;
+    pub const SETUP_EXPERIMENT: u32 = m(&[Instantiated]);
+    pub const ENTER_INITIALIZATION_MODE: u32 = m(&[Instantiated]);
+    pub const EXIT_INITIALIZATION_MODE: u32 = m(&[InitializationMode]);
+    pub const TERMINATE: u32 = m(&[StepComplete, StepFailed]);
+    pub const RESET: u32 = ANY_BUT_FATAL;
+    pub const GET: u32 = m(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const SET: u32 = m(&[Instantiated, InitializationMode, StepComplete]);
+    pub const FMU_STATE: u32 = ANY_BUT_FATAL;
+    pub const DIRECTIONAL_DERIVATIVE: u32 = GET;
+    pub const SET_REAL_INPUT_DERIVATIVES: u32 = m(&[Instantiated, InitializationMode, StepComplete]);
+    pub const GET_REAL_OUTPUT_DERIVATIVES: u32 = m(&[StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const DO_STEP: u32 = m(&[StepComplete]);
+    /// fmi2CancelStep is only legal while a step is pending, which never happens here.
+    pub const CANCEL_STEP: u32 = 0;
+    pub const GET_STATUS: u32 = m(&[StepComplete, StepFailed, StepCanceled, Terminated]);
+}
+
+/// Relative tolerance on `currentCommunicationPoint` against the instance's time.
+const TIME_TOLERANCE: f64 = 1e-9;
+
+/// Tag and version of the serialized FMU state.
+const STATE_MAGIC: &[u8; 8] = b"DSFMU2ST";
+const STATE_VERSION: u32 = 1;
+
+/// A saved FMU state: the serialized bytes, header included, so that the same
+/// code path serves get/set and serialize/deserialize.
+pub struct SavedState {
+    pub bytes: Vec<u8>,
+}
+
+pub struct Instance {
+    pub logger: Logger,
+    pub state: MachineState,
+    model: Box<dyn Model>,
+    environment: Environment,
+    start_time: f64,
+    stop_time: Option<f64>,
+    time: f64,
+    /// Strings handed out by fmi2GetString stay valid until the next call.
+    string_buffers: Vec<CString>,
+    /// FMU states handed out by this instance and not freed yet (freed with it).
+    pub saved_states: Vec<*mut SavedState>,
+}
+
+type Outcome = Result<fmi2Status, String>;
+
+impl Instance {
+    pub fn new(model: Box<dyn Model>, logger: Logger, environment: Environment) -> Self {
+        Self {
+            logger,
+            state: MachineState::Instantiated,
+            model,
+            environment,
+            start_time: 0.0,
+            stop_time: None,
+            time: 0.0,
+            string_buffers: Vec::new(),
+            saved_states: Vec::new(),
+        }
+    }
+
+    /// Checks the state mask; on an illegal call logs which function in which state.
+    pub fn allowed(&self, function: &str, mask: u32) -> bool {
+        if self.state.code() & mask != 0 {
+            return true;
+        }
+        self.logger.error(&format!(
+            "{function}: illegal call sequence: not allowed in state {} (FMI 2.0 Co-Simulation state machine)",
+            self.state.name()
+        ));
+        false
+    }
+
+    /// Maps an outcome to the status returned to the host; errors are logged here, once.
+    pub fn finish(&self, function: &str, outcome: Outcome) -> fmi2Status {
+        match outcome {
+            Ok(status) => {
+                if self.logger.is_enabled(LOG_ALL) {
+                    self.logger.log(fmi2OK, LOG_ALL, &format!("{function}: {status:?}"));
+                }
+                status
+            }
+            Err(message) => {
+                self.logger.error(&format!("{function}: {message}"));
+                fmi2Error
+            }
+        }
+    }
+
+    fn variables(&self) -> &'static [Variable] {
+        self.model.description().variables
+    }
+
+    /// Table index of `vr` for the accessor `ty`, or a message that says what `vr` is.
+    fn index(&self, ty: VarType, vr: u32) -> Result<usize, String> {
+        let d = self.model.description();
+        if let Some(i) = d.index_of(ty, vr) {
+            return Ok(i);
+        }
+        let other = [VarType::Real, VarType::Integer, VarType::Boolean, VarType::String]
+            .into_iter()
+            .filter(|&t| t != ty)
+            .find_map(|t| d.index_of(t, vr));
+        let accessor = match ty {
+            VarType::Real => "Real",
+            VarType::Integer | VarType::Enumeration => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::String => "String",
+        };
+        Err(match other {
+            Some(i) => {
+                let v = &d.variables[i];
+                format!("value reference {vr} is {} ({:?}), not a {accessor} variable", v.name, v.var_type)
+            }
+            None => format!("unknown value reference {vr} for a {accessor} variable"),
+        })
+    }
+
+    /// Whether variable `v` may be set now (FMI 2.0 section 2.2.7, Co-Simulation).
+    fn settable(&self, v: &Variable) -> Result<(), String> {
+        use MachineState::*;
+        let ok = match v.causality {
+            Causality::Input => matches!(self.state, Instantiated | InitializationMode | StepComplete),
+            Causality::Parameter => match v.variability {
+                Variability::Fixed => matches!(self.state, Instantiated | InitializationMode),
+                Variability::Tunable => matches!(self.state, Instantiated | InitializationMode | StepComplete),
+                _ => false,
+            },
+            _ => {
+                return Err(format!(
+                    "variable {} ({:?}) cannot be set: only inputs and parameters can",
+                    v.name, v.causality
+                ))
+            }
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "variable {} ({:?} {:?}) cannot be set in state {}{}",
+                v.name,
+                v.variability,
+                v.causality,
+                self.state.name(),
+                if v.variability == Variability::Fixed { ": fixed parameters are set before initialization ends" } else { "" }
+            ))
+        }
+    }
+
+    // ---------------------------------------------------------------- setters
+
+    /// Sets several values atomically: all are checked first, then all applied.
+    fn set_values<T: Copy>(
+        &mut self,
+        ty: VarType,
+        vrs: &[u32],
+        values: &[T],
+        check: impl Fn(&dyn Model, &Variable, usize, T) -> Result<(), String>,
+        apply: impl Fn(&mut dyn Model, usize, T),
+    ) -> Outcome {
+        for (&vr, &value) in vrs.iter().zip(values) {
+            let i = self.index(ty, vr)?;
+            let v = &self.variables()[i];
+            self.settable(v)?;
+            check(&*self.model, v, i, value)?;
+        }
+        for (&vr, &value) in vrs.iter().zip(values) {
+            // Indices were found above; a missing one here is impossible.
+            if let Some(i) = self.model.description().index_of(ty, vr) {
+                apply(&mut *self.model, i, value);
+            }
+        }
+        Ok(fmi2OK)
+    }
+
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
+        self.set_values(
+            VarType::Real,
+            vrs,
+            values,
+            |m, v, i, x| {
+                if !x.is_finite() {
+                    return Err(format!("{} = {x}: not a finite number", v.name));
+                }
+                m.check_real(i, x).map_err(|e| e.0)
+            },
+            |m, i, x| m.set_real(i, x),
+        )
+    }
+
+    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
+        self.set_values(
+            VarType::Integer,
+            vrs,
+            values,
+            |m, v, i, x| {
+                if v.var_type == VarType::Enumeration && v.item_name(x).is_none() {
+                    let items: Vec<String> = v.items.iter().map(|(k, n)| format!("{k} ({n})")).collect();
+                    return Err(format!("{} = {x}: not one of {}", v.name, items.join(", ")));
+                }
+                m.check_integer(i, x).map_err(|e| e.0)
+            },
+            |m, i, x| m.set_integer(i, x),
+        )
+    }
+
+    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Outcome {
+        self.set_values(VarType::Boolean, vrs, values, |m, _, i, x| m.check_boolean(i, x).map_err(|e| e.0), |m, i, x| {
+            m.set_boolean(i, x)
+        })
+    }
+
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Outcome {
+        self.set_values(VarType::String, vrs, values, |m, _, i, x| m.check_string(i, x).map_err(|e| e.0), |m, i, x| {
+            m.set_string(i, x)
+        })
+    }
+
+    // ---------------------------------------------------------------- getters
+
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let i = self.index(VarType::Real, vr)?;
+            let x = self.model.get_real(i).map_err(|e| e.0)?;
+            if !x.is_finite() {
+                return Err(format!("{} = {x}: the model produced a non-finite value", self.variables()[i].name));
+            }
+            *slot = x;
+        }
+        Ok(fmi2OK)
+    }
+
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let i = self.index(VarType::Integer, vr)?;
+            *slot = self.model.get_integer(i).map_err(|e| e.0)?;
+        }
+        Ok(fmi2OK)
+    }
+
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Outcome {
+        for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
+            let i = self.index(VarType::Boolean, vr)?;
+            *slot = self.model.get_boolean(i).map_err(|e| e.0)?;
+        }
+        Ok(fmi2OK)
+    }
+
+    /// Returns C strings that stay valid until the next fmi2GetString on this instance.
+    pub fn get_string(&mut self, vrs: &[u32]) -> Result<&[CString], String> {
+        self.string_buffers.clear();
+        for &vr in vrs {
+            let i = self.index(VarType::String, vr)?;
+            let s = self.model.get_string(i).map_err(|e| e.0)?;
+            self.string_buffers.push(CString::new(s.replace('\0', "")).unwrap_or_default());
+        }
+        Ok(&self.string_buffers)
+    }
+
+    pub fn set_real_input_derivatives(&mut self, vrs: &[u32], orders: &[i32], values: &[f64]) -> Outcome {
+        for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(values) {
+            let i = self.index(VarType::Real, vr)?;
+            let v = &self.variables()[i];
+            if v.causality != Causality::Input {
+                return Err(format!("{} is not a Real input; derivatives can only be set for inputs", v.name));
+            }
+            if !(1..=2).contains(&order) {
+                return Err(format!("order {order} for {}: only orders 1 and 2 are supported", v.name));
+            }
+            if !x.is_finite() {
+                return Err(format!("derivative of order {order} of {} = {x}: not a finite number", v.name));
+            }
+        }
+        for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(values) {
+            if let Some(i) = self.model.description().index_of(VarType::Real, vr) {
+                self.model.set_input_derivative(i, order, x);
+            }
+        }
+        Ok(fmi2OK)
+    }
+
+    // ---------------------------------------------------------------- life cycle
+
+    pub fn setup_experiment(&mut self, start_time: f64, stop_time: Option<f64>) -> Outcome {
+        if !start_time.is_finite() {
+            return Err(format!("startTime = {start_time}: not a finite number"));
+        }
+        if let Some(stop) = stop_time {
+            if !(stop >= start_time) {
+                return Err(format!("stopTime = {stop} is before startTime = {start_time}"));
+            }
+        }
+        self.start_time = start_time;
+        self.stop_time = stop_time;
+        self.time = start_time;
+        Ok(fmi2OK)
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Outcome {
+        let mut log = CallLog { logger: &self.logger, warned: false };
+        self.model.enter_initialization(self.start_time, &self.environment, &mut log).map_err(|e| e.0)?;
+        let warned = log.warned;
+        self.state = MachineState::InitializationMode;
+        Ok(if warned { fmi2Warning } else { fmi2OK })
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Outcome {
+        let mut log = CallLog { logger: &self.logger, warned: false };
+        self.model.exit_initialization(&mut log).map_err(|e| e.0)?;
+        let warned = log.warned;
+        self.time = self.start_time;
+        self.state = MachineState::StepComplete;
+        Ok(if warned { fmi2Warning } else { fmi2OK })
+    }
+
+    pub fn terminate(&mut self) -> Outcome {
+        self.state = MachineState::Terminated;
+        Ok(fmi2OK)
+    }
+
+    pub fn reset(&mut self) -> Outcome {
+        self.model.reset();
+        self.start_time = 0.0;
+        self.stop_time = None;
+        self.time = 0.0;
+        self.state = MachineState::Instantiated;
+        Ok(fmi2OK)
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
+        if !t.is_finite() {
+            return Err(format!("currentCommunicationPoint = {t}: not a finite number"));
+        }
+        if !(h > 0.0) || !h.is_finite() {
+            return Err(format!("communicationStepSize = {h}: must be a finite number > 0"));
+        }
+        let tolerance = TIME_TOLERANCE * self.time.abs().max(1.0);
+        if (t - self.time).abs() > tolerance {
+            return Err(format!(
+                "currentCommunicationPoint = {t} does not match the instance's time {} (difference {:e} s)",
+                self.time,
+                t - self.time
+            ));
+        }
+        if let Some(stop) = self.stop_time {
+            if t + h > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
+                return Err(format!(
+                    "a step from {t} by {h} ends at {}, past the stopTime {stop} set in fmi2SetupExperiment",
+                    t + h
+                ));
+            }
+        }
+        let mut log = CallLog { logger: &self.logger, warned: false };
+        self.model.do_step(self.time, h, &mut log).map_err(|e| format!("step from t = {t} s by {h} s: {e}"))?;
+        let warned = log.warned;
+        self.time = t + h;
+        Ok(if warned { fmi2Warning } else { fmi2OK })
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    // ---------------------------------------------------------------- FMU state
+
+    /// Serializes the instance: header, layer values, model values, checksum.
+    pub fn save(&self) -> SavedState {
+        let mut w = Writer::default();
+        w.bytes.extend_from_slice(STATE_MAGIC);
+        w.u32(STATE_VERSION);
+        w.u64(checksum(self.model.description().guid.as_bytes()));
+        w.u64(0); // payload length, patched below
+        let payload_start = w.bytes.len();
+        // A state saved after an error restores to the last state that was good.
+        let machine = match self.state {
+            MachineState::Error => MachineState::StepComplete,
+            s => s,
+        };
+        w.u32(machine.code());
+        w.f64(self.start_time);
+        w.bool(self.stop_time.is_some());
+        w.f64(self.stop_time.unwrap_or(0.0));
+        w.f64(self.time);
+        self.model.save(&mut w);
+        let len = (w.bytes.len() - payload_start) as u64;
+        w.bytes[payload_start - 8..payload_start].copy_from_slice(&len.to_le_bytes());
+        let sum = checksum(&w.bytes);
+        w.u64(sum);
+        SavedState { bytes: w.bytes }
+    }
+
+    /// Checks the envelope of serialized bytes (tag, version, model, length, checksum).
+    pub fn check_serialized(&self, bytes: &[u8]) -> Result<(), String> {
+        let header = STATE_MAGIC.len() + 4 + 8 + 8;
+        if bytes.len() < header + 8 {
+            return Err(format!("serialized FMU state of {} bytes is too short to be one", bytes.len()));
+        }
+        if &bytes[..8] != STATE_MAGIC {
+            return Err("serialized FMU state has the wrong format tag".into());
+        }
+        let mut r = Reader::new(&bytes[8..header]);
+        let version = r.u32().map_err(|e| e.0)?;
+        if version != STATE_VERSION {
+            return Err(format!("serialized FMU state has version {version}; this FMU reads version {STATE_VERSION}"));
+        }
+        let model = r.u64().map_err(|e| e.0)?;
+        if model != checksum(self.model.description().guid.as_bytes()) {
+            return Err(format!(
+                "serialized FMU state belongs to another model, not {}",
+                self.model.description().model_identifier
+            ));
+        }
+        let len = r.u64().map_err(|e| e.0)?;
+        if len != (bytes.len() - header - 8) as u64 {
+            return Err(format!(
+                "serialized FMU state is {} bytes; its header announces {}",
+                bytes.len(),
+                len as u128 + header as u128 + 8
+            ));
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - 8);
+        let mut t = Reader::new(tail);
+        if t.u64().map_err(|e| e.0)? != checksum(body) {
+            return Err("serialized FMU state is corrupt (checksum mismatch)".into());
+        }
+        Ok(())
+    }
+
+    /// Restores a state; on any error the instance is unchanged.
+    pub fn restore(&mut self, saved: &SavedState) -> Outcome {
+        self.check_serialized(&saved.bytes)?;
+        let header = STATE_MAGIC.len() + 4 + 8 + 8;
+        let payload = &saved.bytes[header..saved.bytes.len() - 8];
+        let mut r = Reader::new(payload);
+        let fail = |e: ModelError| e.0;
+        let machine = MachineState::from_code(r.u32().map_err(fail)?)
+            .ok_or_else(|| "serialized FMU state is corrupt: unknown machine state".to_string())?;
+        let start_time = r.f64().map_err(fail)?;
+        let has_stop = r.bool().map_err(fail)?;
+        let stop = r.f64().map_err(fail)?;
+        let time = r.f64().map_err(fail)?;
+        self.model.restore(&mut r).map_err(fail)?;
+        self.state = machine;
+        self.start_time = start_time;
+        self.stop_time = has_stop.then_some(stop);
+        self.time = time;
+        Ok(fmi2OK)
+    }
+
+    /// Frees every FMU state this instance still owns.
+    pub fn free_saved_states(&mut self) {
+        for p in self.saved_states.drain(..) {
+            // SAFETY: every pointer in the list came from Box::into_raw in this
+            // instance and is removed from the list when freed.
+            drop(unsafe { Box::from_raw(p) });
+        }
+    }
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        self.free_saved_states();
+    }
+}

@@ -1,0 +1,115 @@
+//! The host's logger: one path for every message, by the declared log categories,
+//! switched by fmi2SetDebugLogging. Messages are escaped for the printf-style callback.
+
+use super::types::*;
+use crate::model::{Log, Severity};
+use std::ffi::CString;
+
+/// The standard categories this layer uses (declared in every model description).
+pub const LOG_EVENTS: &str = "logEvents";
+pub const LOG_WARNING: &str = "logStatusWarning";
+pub const LOG_ERROR: &str = "logStatusError";
+pub const LOG_FATAL: &str = "logStatusFatal";
+pub const LOG_ALL: &str = "logAll";
+
+pub struct Logger {
+    callback: fmi2CallbackLogger,
+    environment: fmi2ComponentEnvironment,
+    instance_name: CString,
+    categories: &'static [&'static str],
+    /// One flag per declared category.
+    enabled: Vec<bool>,
+}
+
+impl Logger {
+    /// Errors, warnings and fatal messages are on from the start; `logAll` and
+    /// `logEvents` only when the host asked for logging at instantiation.
+    pub fn new(
+        callback: fmi2CallbackLogger,
+        environment: fmi2ComponentEnvironment,
+        instance_name: &str,
+        categories: &'static [&'static str],
+        logging_on: bool,
+    ) -> Self {
+        let enabled = categories
+            .iter()
+            .map(|c| logging_on || matches!(*c, LOG_WARNING | LOG_ERROR | LOG_FATAL | "logStatusDiscard"))
+            .collect();
+        Self {
+            callback,
+            environment,
+            instance_name: CString::new(instance_name.replace('\0', "")).unwrap_or_default(),
+            categories,
+            enabled,
+        }
+    }
+
+    /// fmi2SetDebugLogging: no categories means all of them. An unknown category
+    /// changes nothing and is reported as the error message.
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
+        if categories.is_empty() {
+            self.enabled.iter_mut().for_each(|e| *e = on);
+            return Ok(());
+        }
+        let mut indices = Vec::with_capacity(categories.len());
+        for name in categories {
+            match self.categories.iter().position(|c| c == name) {
+                Some(i) => indices.push(i),
+                None => {
+                    return Err(format!(
+                        "fmi2SetDebugLogging: unknown log category \"{name}\"; the categories are {}",
+                        self.categories.join(", ")
+                    ))
+                }
+            }
+        }
+        for i in indices {
+            self.enabled[i] = on;
+        }
+        Ok(())
+    }
+
+    pub fn is_enabled(&self, category: &str) -> bool {
+        self.categories.iter().zip(&self.enabled).any(|(c, on)| *c == category && *on)
+    }
+
+    /// Sends one message. `%` is doubled because the callback formats printf-style.
+    pub fn log(&self, status: fmi2Status, category: &'static str, message: &str) {
+        if !self.is_enabled(category) {
+            return;
+        }
+        let Some(callback) = self.callback else { return };
+        let escaped = message.replace('%', "%%").replace('\0', "");
+        let (Ok(text), Ok(cat)) = (CString::new(escaped), CString::new(category)) else { return };
+        // SAFETY: the host gave us this callback for exactly this use; every pointer is a
+        // valid NUL-terminated string that outlives the call.
+        unsafe { callback(self.environment, self.instance_name.as_ptr(), status, cat.as_ptr(), text.as_ptr()) }
+    }
+
+    pub fn error(&self, message: &str) {
+        self.log(fmi2Status::fmi2Error, LOG_ERROR, message)
+    }
+
+    pub fn warning(&self, message: &str) {
+        self.log(fmi2Status::fmi2Warning, LOG_WARNING, message)
+    }
+}
+
+/// Adapts the logger to the models' [`Log`] sink and remembers whether a warning was given
+/// (the call then returns fmi2Warning).
+pub struct CallLog<'a> {
+    pub logger: &'a Logger,
+    pub warned: bool,
+}
+
+impl Log for CallLog<'_> {
+    fn log(&mut self, severity: Severity, message: &str) {
+        match severity {
+            Severity::Warning => {
+                self.warned = true;
+                self.logger.warning(message);
+            }
+            Severity::Info => self.logger.log(fmi2Status::fmi2OK, LOG_EVENTS, message),
+        }
+    }
+}

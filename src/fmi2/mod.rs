@@ -1,0 +1,9 @@
+//! The FMI 2.0 Co-Simulation layer, generic over the model: C types, the exported
+//! functions (the only unsafe code of the crate), the state machine, logging and
+//! serialized FMU states. It knows the models only through [`crate::model::Model`].
+
+pub mod exports;
+pub mod instance;
+pub mod logger;
+pub mod types;
+pub mod uri;

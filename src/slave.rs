@@ -1,0 +1,650 @@
+//! The DynamicStall model behind the FMI layer: its parameters, inputs and rates,
+//! the communication step (equal RK4 substeps, bounded by `max_step` and by the
+//! fastest aerodynamic eigenvalue), the outputs, and its FMU state. Safe Rust.
+
+use crate::aero::{AeroConfig, AeroState, AirfoilKind, Loads, ModelKind, Motion, N_STATES};
+use crate::kinematics::{History, StepMotion};
+use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
+use crate::ode::{rk4_step, RK4_STABLE_RADIUS};
+use crate::state_codec::{Reader, Writer};
+use crate::variables::dynamic_stall::{idx, DESCRIPTION};
+
+/// Most substeps one fmi2DoStep may take (about 0.1–0.5 s of CPU): a larger
+/// communication step is refused with a message instead of hanging the host.
+pub const MAX_SUBSTEPS_PER_STEP: f64 = 1.0e6;
+
+/// How rates are obtained (the `rates` parameter).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RatesMode {
+    Inputs,
+    Differentiate,
+}
+
+/// What the motion at the current time is, for the outputs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum CurrentMotion {
+    /// From the inputs as set (and the sample history).
+    FromInputs,
+    /// The end of the last step: its polynomials evaluated at the step's end.
+    EndOfStep(Motion),
+}
+
+/// Derivatives of the sampled inputs that the host set for the next step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct HostDerivatives {
+    /// `[channel][order - 1]`: channels pitch, plunge, velocity.
+    value: [[f64; 2]; 3],
+    set: [[bool; 2]; 3],
+}
+
+#[derive(Clone, Debug)]
+pub struct DynamicStall {
+    config: AeroConfig,
+    rates: RatesMode,
+    max_step_s: f64,
+    polar_file: String,
+    /// The inputs as the host set them (rate inputs included).
+    inputs: Motion,
+    host_derivatives: HostDerivatives,
+    /// Past samples of pitch, plunge, velocity for `rates=differentiate`.
+    history: [History; 3],
+    states: AeroState,
+    current: CurrentMotion,
+    loads: Option<Loads>,
+    substeps_last_step: i32,
+    warned_outside_data: bool,
+    /// The current communication point (the time of the current input sample).
+    time_now: f64,
+}
+
+impl Default for DynamicStall {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn start_real(i: usize) -> f64 {
+    match DESCRIPTION.variables[i].start {
+        crate::model::Start::Real(x) => x,
+        _ => 0.0,
+    }
+}
+
+/// The Real parameter slot of table index `i`, in a config and max_step.
+fn real_parameter<'a>(config: &'a mut AeroConfig, max_step: &'a mut f64, i: usize) -> Option<&'a mut f64> {
+    let o = &mut config.onera;
+    let c = &mut config.lift_deficiency;
+    Some(match i {
+        idx::SEMICHORD => &mut config.semichord_m,
+        idx::SPAN => &mut config.span_m,
+        idx::AIR_DENSITY => &mut config.air_density_kgpm3,
+        idx::SPEED_OF_SOUND => &mut config.speed_of_sound_mps,
+        idx::MACH_NUMBER => &mut config.mach_number,
+        idx::MAX_STEP => max_step,
+        idx::LIFT_D1 => &mut o.lift_d1,
+        idx::LIFT_A0 => &mut o.lift_a0,
+        idx::LIFT_A1 => &mut o.lift_a1,
+        idx::LIFT_R0 => &mut o.lift_r0,
+        idx::LIFT_R1 => &mut o.lift_r1,
+        idx::LIFT_E1 => &mut o.lift_e1,
+        idx::MOMENT_SIGMA1 => &mut o.moment_sigma1,
+        idx::MOMENT_A0 => &mut o.moment_a0,
+        idx::MOMENT_A1 => &mut o.moment_a1,
+        idx::MOMENT_R0 => &mut o.moment_r0,
+        idx::MOMENT_R1 => &mut o.moment_r1,
+        idx::MOMENT_E1 => &mut o.moment_e1,
+        idx::DRAG_SIGMA0 => &mut o.drag_sigma0,
+        idx::DRAG_SIGMA1 => &mut o.drag_sigma1,
+        idx::DRAG_A0 => &mut o.drag_a0,
+        idx::DRAG_A1 => &mut o.drag_a1,
+        idx::DRAG_R0 => &mut o.drag_r0,
+        idx::DRAG_R1 => &mut o.drag_r1,
+        idx::DRAG_E1 => &mut o.drag_e1,
+        idx::CK_A1 => &mut c.a1,
+        idx::CK_A2 => &mut c.a2,
+        idx::CK_A3 => &mut c.a3,
+        idx::CK_B2 => &mut c.b2,
+        idx::CK_B3 => &mut c.b3,
+        _ => return None,
+    })
+}
+
+/// The input slot of table index `i`.
+fn input(m: &mut Motion, i: usize) -> Option<&mut f64> {
+    Some(match i {
+        idx::PITCH => &mut m.pitch_rad,
+        idx::PITCH_RATE => &mut m.pitch_rate_radps,
+        idx::PITCH_ACCELERATION => &mut m.pitch_acc_radps2,
+        idx::PLUNGE => &mut m.plunge_m,
+        idx::PLUNGE_VELOCITY => &mut m.plunge_vel_mps,
+        idx::PLUNGE_ACCELERATION => &mut m.plunge_acc_mps2,
+        idx::VELOCITY => &mut m.velocity_mps,
+        idx::VELOCITY_RATE => &mut m.velocity_rate_mps2,
+        _ => return None,
+    })
+}
+
+/// The sampled channel (0 pitch, 1 plunge, 2 velocity) of an input, for derivatives.
+fn channel_of(i: usize) -> Option<usize> {
+    match i {
+        idx::PITCH => Some(0),
+        idx::PLUNGE => Some(1),
+        idx::VELOCITY => Some(2),
+        _ => None,
+    }
+}
+
+fn model_kind(v: i32) -> ModelKind {
+    match v {
+        idx::MODEL_QUASI_STEADY => ModelKind::QuasiSteady,
+        idx::MODEL_PETOT => ModelKind::Petot,
+        _ => ModelKind::Modified,
+    }
+}
+
+fn model_code(k: ModelKind) -> i32 {
+    match k {
+        ModelKind::QuasiSteady => idx::MODEL_QUASI_STEADY,
+        ModelKind::Petot => idx::MODEL_PETOT,
+        ModelKind::Modified => idx::MODEL_MODIFIED,
+    }
+}
+
+fn airfoil_kind(v: i32) -> AirfoilKind {
+    match v {
+        idx::AIRFOIL_NACA23010 => AirfoilKind::Naca23010,
+        _ => AirfoilKind::Naca0012,
+    }
+}
+
+fn airfoil_code(k: AirfoilKind) -> i32 {
+    match k {
+        AirfoilKind::Naca0012 => idx::AIRFOIL_NACA0012,
+        AirfoilKind::Naca23010 => idx::AIRFOIL_NACA23010,
+    }
+}
+
+impl DynamicStall {
+    /// A new instance with the model description's start values.
+    pub fn new() -> Self {
+        let mut config = AeroConfig::default();
+        let mut max_step = 0.0;
+        for (i, v) in DESCRIPTION.variables.iter().enumerate() {
+            if let Some(slot) = real_parameter(&mut config, &mut max_step, i) {
+                *slot = start_real(i);
+            }
+            let _ = v;
+        }
+        let mut inputs = Motion::default();
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(slot) = input(&mut inputs, i) {
+                *slot = start_real(i);
+            }
+        }
+        let start_int = |i: usize| match DESCRIPTION.variables[i].start {
+            crate::model::Start::Integer(x) => x,
+            _ => 0,
+        };
+        config.model = model_kind(start_int(idx::MODEL));
+        config.airfoil = airfoil_kind(start_int(idx::AIRFOIL));
+        config.mach_from_velocity =
+            matches!(DESCRIPTION.variables[idx::MACH_FROM_VELOCITY].start, crate::model::Start::Boolean(true));
+        let rates =
+            if start_int(idx::RATES) == idx::RATES_INPUTS { RatesMode::Inputs } else { RatesMode::Differentiate };
+        Self {
+            config,
+            rates,
+            max_step_s: max_step,
+            polar_file: String::new(),
+            inputs,
+            host_derivatives: HostDerivatives::default(),
+            history: [History::default(); 3],
+            states: AeroState::zeros(),
+            current: CurrentMotion::FromInputs,
+            loads: None,
+            substeps_last_step: 0,
+            warned_outside_data: false,
+            time_now: 0.0,
+        }
+    }
+
+    /// The aerodynamic configuration in use (for direct use of the safe API and tests).
+    pub fn config(&self) -> &AeroConfig {
+        &self.config
+    }
+
+    pub fn states(&self) -> &AeroState {
+        &self.states
+    }
+
+    /// The motion polynomials of a step that starts now at `t`.
+    fn step_motion(&self, t: f64) -> StepMotion {
+        let mut sm = StepMotion::from_inputs(&self.inputs);
+        if self.rates == RatesMode::Differentiate {
+            let channels = [&mut sm.pitch, &mut sm.plunge, &mut sm.velocity];
+            for (k, ch) in channels.into_iter().enumerate() {
+                let (d1, d2) = self.history[k].derivatives(t, ch.value);
+                let hd = &self.host_derivatives;
+                ch.rate = if hd.set[k][0] { hd.value[k][0] } else { d1 };
+                ch.acc = if hd.set[k][1] { hd.value[k][1] } else { d2 };
+            }
+        }
+        sm
+    }
+
+    /// The time of the newest sample, i.e. the instance's current time as the
+    /// differentiator knows it (set by `do_step`).
+    fn now(&self) -> f64 {
+        self.time_now
+    }
+
+    fn motion_now(&self) -> Motion {
+        match self.current {
+            CurrentMotion::EndOfStep(m) => m,
+            CurrentMotion::FromInputs => self.step_motion(self.now()).at(0.0),
+        }
+    }
+
+    /// Loads at the current time, from the current states and motion.
+    pub fn current_loads(&mut self) -> ModelResult<Loads> {
+        if let Some(l) = self.loads {
+            return Ok(l);
+        }
+        let m = self.motion_now();
+        self.config.check_motion(&m)?;
+        let l = self.config.loads(&m, &self.states);
+        self.loads = Some(l);
+        Ok(l)
+    }
+
+    fn inputs_changed(&mut self) {
+        self.current = CurrentMotion::FromInputs;
+        self.loads = None;
+    }
+}
+
+impl DynamicStall {
+    /// The lowest velocity of the step's velocity polynomial over `[0, h]`.
+    fn lowest_velocity(sm: &StepMotion, h: f64) -> (f64, f64) {
+        let v = &sm.velocity;
+        let mut worst = (0.0, v.value);
+        let end = v.at(h).0;
+        if end < worst.1 {
+            worst = (h, end);
+        }
+        if v.acc > 0.0 {
+            let s = -v.rate / v.acc;
+            if s > 0.0 && s < h {
+                let mid = v.at(s).0;
+                if mid < worst.1 {
+                    worst = (s, mid);
+                }
+            }
+        }
+        worst
+    }
+
+    /// Number of equal substeps for a step of `h` seconds from states `x`.
+    fn substeps(&self, sm: &StepMotion, h: f64, x: &AeroState) -> ModelResult<usize> {
+        let rate = [0.0, 0.5 * h, h]
+            .into_iter()
+            .map(|s| self.config.fastest_rate_per_s(&sm.at(s), x))
+            .fold(0.0, f64::max);
+        let stable = if rate > 0.0 { RK4_STABLE_RADIUS / rate } else { f64::INFINITY };
+        let dt = self.max_step_s.min(stable);
+        let n = (h / dt).ceil().max(1.0);
+        if !(n <= MAX_SUBSTEPS_PER_STEP) {
+            return Err(ModelError(format!(
+                "communicationStepSize = {h} s would need {n:.3e} substeps of at most {dt:.3e} s \
+                 (max_step = {} s, fastest aerodynamic rate {rate:.3e} 1/s); at most {MAX_SUBSTEPS_PER_STEP:.0e} \
+                 are allowed per step: use a smaller communication step",
+                self.max_step_s
+            )));
+        }
+        Ok(n as usize)
+    }
+}
+
+impl Model for DynamicStall {
+    fn description(&self) -> &'static Description {
+        &DESCRIPTION
+    }
+
+    fn get_real(&mut self, i: usize) -> ModelResult<f64> {
+        if let Some(x) = input(&mut self.inputs, i) {
+            return Ok(*x);
+        }
+        let mut max_step = self.max_step_s;
+        let mut config = self.config;
+        if let Some(x) = real_parameter(&mut config, &mut max_step, i) {
+            return Ok(*x);
+        }
+        let state = |k: usize| self.states[k];
+        use crate::aero::state as s;
+        Ok(match i {
+            idx::LIFT_CIRCULATORY_STATE => state(s::LIFT_CIRCULATORY),
+            idx::LIFT_STALL_STATE => state(s::LIFT_STALL),
+            idx::LIFT_STALL_RATE => state(s::LIFT_STALL_RATE),
+            idx::MOMENT_STALL_STATE => state(s::MOMENT_STALL),
+            idx::MOMENT_STALL_RATE => state(s::MOMENT_STALL_RATE),
+            idx::DRAG_STALL_STATE => state(s::DRAG_STALL),
+            idx::DRAG_STALL_RATE => state(s::DRAG_STALL_RATE),
+            _ => {
+                let l = self.current_loads()?;
+                match i {
+                    idx::CL => l.cl,
+                    idx::CM => l.cm,
+                    idx::CD => l.cd,
+                    idx::LIFT => l.lift_n,
+                    idx::MOMENT => l.moment_nm,
+                    idx::DRAG => l.drag_n,
+                    idx::ALPHA_EFF => l.alpha_eff_rad,
+                    idx::MACH => l.mach,
+                    idx::LIFT_CIRCULATORY_RATE => l.lift_circulatory_rate,
+                    _ => return Err(ModelError(format!("no Real variable at index {i}"))),
+                }
+            }
+        })
+    }
+
+    fn check_real(&self, i: usize, value: f64) -> ModelResult<()> {
+        let mut config = self.config;
+        let mut max_step = self.max_step_s;
+        if let Some(slot) = real_parameter(&mut config, &mut max_step, i) {
+            *slot = value;
+            if !(max_step > 0.0) {
+                return Err(ModelError(format!("max_step = {max_step} s: must be > 0")));
+            }
+            config.validate()?;
+        }
+        Ok(())
+    }
+
+    fn set_real(&mut self, i: usize, value: f64) {
+        if let Some(slot) = input(&mut self.inputs, i) {
+            *slot = value;
+        } else if let Some(slot) = real_parameter(&mut self.config, &mut self.max_step_s, i) {
+            *slot = value;
+        }
+        self.inputs_changed();
+    }
+
+    fn get_integer(&mut self, i: usize) -> ModelResult<i32> {
+        Ok(match i {
+            idx::MODEL => model_code(self.config.model),
+            idx::AIRFOIL => airfoil_code(self.config.airfoil),
+            idx::RATES => match self.rates {
+                RatesMode::Inputs => idx::RATES_INPUTS,
+                RatesMode::Differentiate => idx::RATES_DIFFERENTIATE,
+            },
+            idx::SUBSTEPS => self.substeps_last_step,
+            _ => return Err(ModelError(format!("no Integer variable at index {i}"))),
+        })
+    }
+
+    fn check_integer(&self, i: usize, value: i32) -> ModelResult<()> {
+        if i == idx::AIRFOIL && value == idx::AIRFOIL_TABLE {
+            return Err(ModelError(
+                "airfoil = 3 (table): tabulated polars are not available in this version; use naca0012 or naca23010"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn set_integer(&mut self, i: usize, value: i32) {
+        match i {
+            idx::MODEL => self.config.model = model_kind(value),
+            idx::AIRFOIL => self.config.airfoil = airfoil_kind(value),
+            idx::RATES => {
+                self.rates = if value == idx::RATES_INPUTS { RatesMode::Inputs } else { RatesMode::Differentiate }
+            }
+            _ => {}
+        }
+        self.inputs_changed();
+    }
+
+    fn get_boolean(&mut self, i: usize) -> ModelResult<bool> {
+        match i {
+            idx::MACH_FROM_VELOCITY => Ok(self.config.mach_from_velocity),
+            idx::STALLED => Ok(self.current_loads()?.stalled),
+            _ => Err(ModelError(format!("no Boolean variable at index {i}"))),
+        }
+    }
+
+    fn set_boolean(&mut self, i: usize, value: bool) {
+        if i == idx::MACH_FROM_VELOCITY {
+            self.config.mach_from_velocity = value;
+        }
+        self.inputs_changed();
+    }
+
+    fn get_string(&mut self, i: usize) -> ModelResult<&str> {
+        match i {
+            idx::POLAR_FILE => Ok(&self.polar_file),
+            _ => Err(ModelError(format!("no String variable at index {i}"))),
+        }
+    }
+
+    fn set_string(&mut self, i: usize, value: &str) {
+        if i == idx::POLAR_FILE {
+            self.polar_file = value.to_owned();
+        }
+    }
+
+    fn set_input_derivative(&mut self, i: usize, order: i32, value: f64) {
+        if let (Some(k), 1..=2) = (channel_of(i), order) {
+            let o = (order - 1) as usize;
+            self.host_derivatives.value[k][o] = value;
+            self.host_derivatives.set[k][o] = true;
+            self.inputs_changed();
+        }
+    }
+
+    fn enter_initialization(&mut self, start_time: f64, _env: &Environment, log: &mut dyn Log) -> ModelResult<()> {
+        self.config.validate()?;
+        if self.config.airfoil == AirfoilKind::Naca23010 && self.config.model != ModelKind::QuasiSteady {
+            log.log(
+                Severity::Info,
+                "airfoil = naca23010: Appendix II gives linear data only; the stall states stay at zero",
+            );
+        }
+        self.time_now = start_time;
+        self.inputs_changed();
+        Ok(())
+    }
+
+    fn exit_initialization(&mut self, _log: &mut dyn Log) -> ModelResult<()> {
+        Ok(())
+    }
+
+    fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<()> {
+        let sm = self.step_motion(t);
+        for m in [sm.at(0.0), sm.at(h)] {
+            self.config.check_motion(&m)?;
+        }
+        let (s_low, v_low) = Self::lowest_velocity(&sm, h);
+        if !(v_low > 0.0) {
+            return Err(ModelError(format!(
+                "velocity = {v_low} m/s at {s_low} s into the step (velocity = {} m/s, velocity_rate = {} m/s2 at its start): \
+                 the oncoming flow speed must stay > 0",
+                sm.velocity.value, sm.velocity.rate
+            )));
+        }
+        let n = self.substeps(&sm, h, &self.states)?;
+        let dt = h / n as f64;
+        let config = self.config;
+        let mut f = |s: f64, x: &AeroState| config.derivatives(&sm.at(s), x);
+        let mut x = self.states;
+        for k in 0..n {
+            x = rk4_step(&mut f, k as f64 * dt, &x, dt);
+        }
+        if let Some(bad) = (0..N_STATES).find(|&k| !x[k].is_finite()) {
+            return Err(ModelError(format!(
+                "aerodynamic state {bad} became {} during the step; the instance keeps its state at t = {t} s",
+                x[bad]
+            )));
+        }
+        let end = sm.at(h);
+        let loads = config.loads(&end, &x);
+        if !(loads.cl.is_finite() && loads.cm.is_finite() && loads.cd.is_finite()) {
+            return Err(ModelError(format!(
+                "the loads became non-finite (CL = {}, CM = {}, CD = {}); the instance keeps its state at t = {t} s",
+                loads.cl, loads.cm, loads.cd
+            )));
+        }
+        // Commit.
+        self.states = x;
+        if self.rates == RatesMode::Differentiate {
+            let values = [sm.pitch.value, sm.plunge.value, sm.velocity.value];
+            for (hist, v) in self.history.iter_mut().zip(values) {
+                hist.push(t, v);
+            }
+        }
+        self.host_derivatives = HostDerivatives::default();
+        self.current = CurrentMotion::EndOfStep(end);
+        self.loads = Some(loads);
+        self.substeps_last_step = n as i32;
+        self.time_now = t + h;
+        if loads.outside_credible_range && !self.warned_outside_data {
+            self.warned_outside_data = true;
+            log.log(
+                Severity::Warning,
+                &format!(
+                    "alpha_eff = {:.2} deg at t = {} s is outside the range where the {:?} data are credible \
+                     (attached flow); results there are extrapolated (warned once)",
+                    loads.alpha_eff_rad.to_degrees(),
+                    t + h,
+                    config.airfoil
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        *self = Self::new();
+    }
+
+    fn save(&self, w: &mut Writer) {
+        let c = &self.config;
+        w.i32(model_code(c.model));
+        w.i32(airfoil_code(c.airfoil));
+        w.bool(c.mach_from_velocity);
+        let mut config = self.config;
+        let mut max_step = self.max_step_s;
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(x) = real_parameter(&mut config, &mut max_step, i) {
+                w.f64(*x);
+            }
+        }
+        w.bool(self.rates == RatesMode::Inputs);
+        w.str(&self.polar_file);
+        let mut inputs = self.inputs;
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(x) = input(&mut inputs, i) {
+                w.f64(*x);
+            }
+        }
+        for k in 0..3 {
+            for o in 0..2 {
+                w.f64(self.host_derivatives.value[k][o]);
+                w.bool(self.host_derivatives.set[k][o]);
+            }
+        }
+        for hist in &self.history {
+            w.f64s(&hist.t);
+            w.f64s(&hist.x);
+            w.u32(hist.len as u32);
+        }
+        w.f64s(self.states.as_slice());
+        match self.current {
+            CurrentMotion::FromInputs => w.bool(false),
+            CurrentMotion::EndOfStep(m) => {
+                w.bool(true);
+                w.f64s(&[
+                    m.pitch_rad,
+                    m.pitch_rate_radps,
+                    m.pitch_acc_radps2,
+                    m.plunge_m,
+                    m.plunge_vel_mps,
+                    m.plunge_acc_mps2,
+                    m.velocity_mps,
+                    m.velocity_rate_mps2,
+                ]);
+            }
+        }
+        w.i32(self.substeps_last_step);
+        w.bool(self.warned_outside_data);
+        w.f64(self.time_now);
+    }
+
+    fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
+        let mut next = Self::new();
+        let model = r.i32()?;
+        let airfoil = r.i32()?;
+        let check = |name: &str, v: i32| {
+            if DESCRIPTION.variables[crate::variables::dynamic_stall::idx::MODEL].item_name(v).is_none() && name == "model"
+                || DESCRIPTION.variables[idx::AIRFOIL].item_name(v).is_none() && name == "airfoil"
+            {
+                Err(ModelError(format!("serialized FMU state is corrupt: {name} = {v}")))
+            } else {
+                Ok(())
+            }
+        };
+        check("model", model)?;
+        check("airfoil", airfoil)?;
+        next.config.model = model_kind(model);
+        next.config.airfoil = airfoil_kind(airfoil);
+        next.config.mach_from_velocity = r.bool()?;
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(x) = real_parameter(&mut next.config, &mut next.max_step_s, i) {
+                *x = r.f64()?;
+            }
+        }
+        next.rates = if r.bool()? { RatesMode::Inputs } else { RatesMode::Differentiate };
+        next.polar_file = r.string()?;
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(x) = input(&mut next.inputs, i) {
+                *x = r.f64()?;
+            }
+        }
+        for k in 0..3 {
+            for o in 0..2 {
+                next.host_derivatives.value[k][o] = r.f64()?;
+                next.host_derivatives.set[k][o] = r.bool()?;
+            }
+        }
+        for hist in next.history.iter_mut() {
+            r.f64s(&mut hist.t)?;
+            r.f64s(&mut hist.x)?;
+            hist.len = (r.u32()? as usize).min(crate::kinematics::HISTORY);
+        }
+        let mut states = [0.0; N_STATES];
+        r.f64s(&mut states)?;
+        next.states = AeroState::from_column_slice(&states);
+        next.current = if r.bool()? {
+            let mut v = [0.0; 8];
+            r.f64s(&mut v)?;
+            CurrentMotion::EndOfStep(Motion {
+                pitch_rad: v[0],
+                pitch_rate_radps: v[1],
+                pitch_acc_radps2: v[2],
+                plunge_m: v[3],
+                plunge_vel_mps: v[4],
+                plunge_acc_mps2: v[5],
+                velocity_mps: v[6],
+                velocity_rate_mps2: v[7],
+            })
+        } else {
+            CurrentMotion::FromInputs
+        };
+        next.substeps_last_step = r.i32()?;
+        next.warned_outside_data = r.bool()?;
+        next.time_now = r.f64()?;
+        r.finish()?;
+        next.loads = None;
+        *self = next;
+        Ok(())
+    }
+}
