@@ -218,97 +218,97 @@
     </ScalarVariable>
     <!-- 29 -->
     <ScalarVariable name="lift_d1" valueReference="110" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), lift: d = d1 |dCz|">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), lift: d = d1 |dCz|">
       <Real unit="1" start="-0.04"/>
     </ScalarVariable>
     <!-- 30 -->
     <ScalarVariable name="lift_a0" valueReference="111" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), lift: a = a0 + a1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), lift: a = a0 + a1 dCz^2">
       <Real unit="1" start="0.3"/>
     </ScalarVariable>
     <!-- 31 -->
     <ScalarVariable name="lift_a1" valueReference="112" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), lift: a = a0 + a1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), lift: a = a0 + a1 dCz^2">
       <Real unit="1" start="0.2"/>
     </ScalarVariable>
     <!-- 32 -->
     <ScalarVariable name="lift_r0" valueReference="113" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), lift: sqrt(r) = r0 + r1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), lift: sqrt(r) = r0 + r1 dCz^2">
       <Real unit="1" start="0.2"/>
     </ScalarVariable>
     <!-- 33 -->
     <ScalarVariable name="lift_r1" valueReference="114" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), lift: sqrt(r) = r0 + r1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), lift: sqrt(r) = r0 + r1 dCz^2">
       <Real unit="1" start="0.2"/>
     </ScalarVariable>
     <!-- 34 -->
     <ScalarVariable name="lift_e1" valueReference="115" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), lift: E = E1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), lift: E = E1 dCz^2">
       <Real unit="1" start="-0.05"/>
     </ScalarVariable>
     <!-- 35 -->
     <ScalarVariable name="moment_sigma1" valueReference="120" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), moment: d_m = sigma1m |dCz|, sigma_m = sigma0m + sigma1m |dCz|">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), moment: d_m = sigma1m |dCz|, sigma_m = sigma0m + sigma1m |dCz|">
       <Real unit="1" start="0.0"/>
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="moment_a0" valueReference="121" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), moment: a_m = a0 + a1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), moment: a_m = a0 + a1 dCz^2">
       <Real unit="1" start="0.25"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="moment_a1" valueReference="122" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), moment: a_m = a0 + a1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), moment: a_m = a0 + a1 dCz^2">
       <Real unit="1" start="0.1"/>
     </ScalarVariable>
     <!-- 38 -->
     <ScalarVariable name="moment_r0" valueReference="123" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), moment: sqrt(r_m) = r0 + r1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), moment: sqrt(r_m) = r0 + r1 dCz^2">
       <Real unit="1" start="0.2"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="moment_r1" valueReference="124" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), moment: sqrt(r_m) = r0 + r1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), moment: sqrt(r_m) = r0 + r1 dCz^2">
       <Real unit="1" start="0.2"/>
     </ScalarVariable>
     <!-- 40 -->
     <ScalarVariable name="moment_e1" valueReference="125" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), moment: E_m = E1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), moment: E_m = E1 dCz^2">
       <Real unit="1" start="0.01"/>
     </ScalarVariable>
     <!-- 41 -->
     <ScalarVariable name="drag_sigma0" valueReference="130" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), drag: sigma_d = sigma0d theta_deg + sigma1d |dCz|">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), drag: sigma_d = sigma0d theta_deg + sigma1d |dCz|">
       <Real unit="1" start="0.003"/>
     </ScalarVariable>
     <!-- 42 -->
     <ScalarVariable name="drag_sigma1" valueReference="131" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), drag: sigma_d = sigma0d theta_deg + sigma1d |dCz|">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), drag: sigma_d = sigma0d theta_deg + sigma1d |dCz|">
       <Real unit="1" start="-0.04"/>
     </ScalarVariable>
     <!-- 43 -->
     <ScalarVariable name="drag_a0" valueReference="132" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), drag: a_d = a0 + a1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), drag: a_d = a0 + a1 dCz^2">
       <Real unit="1" start="0.25"/>
     </ScalarVariable>
     <!-- 44 -->
     <ScalarVariable name="drag_a1" valueReference="133" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), drag: a_d = a0 + a1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), drag: a_d = a0 + a1 dCz^2">
       <Real unit="1" start="0.0"/>
     </ScalarVariable>
     <!-- 45 -->
     <ScalarVariable name="drag_r0" valueReference="134" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), drag: sqrt(r_d) = r0 + r1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), drag: sqrt(r_d) = r0 + r1 dCz^2">
       <Real unit="1" start="0.2"/>
     </ScalarVariable>
     <!-- 46 -->
     <ScalarVariable name="drag_r1" valueReference="135" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), drag: sqrt(r_d) = r0 + r1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), drag: sqrt(r_d) = r0 + r1 dCz^2">
       <Real unit="1" start="0.2"/>
     </ScalarVariable>
     <!-- 47 -->
     <ScalarVariable name="drag_e1" valueReference="136" causality="parameter" variability="tunable"
-      description="ONERA coefficient (Laxman & Venkatesan 2007, Section III.A), drag: E_d = E1 dCz^2">
+      description="ONERA coefficient (Laxman and Venkatesan 2007, Section III.A), drag: E_d = E1 dCz^2">
       <Real unit="1" start="-0.015"/>
     </ScalarVariable>
     <!-- 48 -->

@@ -363,10 +363,12 @@ impl Model for DynamicStall {
     fn set_real(&mut self, i: usize, value: f64) {
         if let Some(slot) = input(&mut self.inputs, i) {
             *slot = value;
+            self.inputs_changed();
         } else if let Some(slot) = real_parameter(&mut self.config, &mut self.max_step_s, i) {
+            // A parameter changes the loads, not the motion.
             *slot = value;
+            self.loads = None;
         }
-        self.inputs_changed();
     }
 
     fn get_integer(&mut self, i: usize) -> ModelResult<i32> {
