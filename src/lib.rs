@@ -18,6 +18,7 @@ pub mod fmi2;
 pub mod kinematics;
 pub mod model;
 pub mod ode;
+pub mod polar;
 pub mod registry;
 pub mod slave;
 pub mod state_codec;

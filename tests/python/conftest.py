@@ -36,6 +36,9 @@ FMU_PATH = REPO / "target" / "fmu" / "DynamicStall.fmu"
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = 0, 1, 2, 3, 4
 STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
+# The log categories of warnings and errors (declared in LogCategories).
+STATUS_CATEGORIES = ["logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal"]
+
 # The outputs of SPEC's table, in one fixed order, for whole-output comparisons.
 REAL_OUTPUTS = ["CL", "CM", "CD", "lift", "moment", "drag", "alpha_eff", "mach"]
 
@@ -188,6 +191,8 @@ class Instance:
         )
         self.callbacks = make_callbacks()
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+        if logging_on:  # the status categories only: logAll would log every call
+            self.fmu.setDebugLogging(True, STATUS_CATEGORIES)
         self.time = 0.0
         self._freed = False
 
@@ -442,3 +447,68 @@ def fit_harmonics(t: np.ndarray, y: np.ndarray, omega: float, n_harmonics: int =
 def archive_names(fmu_path) -> list[str]:
     with zipfile.ZipFile(fmu_path) as z:
         return [i.filename for i in z.infolist() if not i.is_dir()]
+
+
+# --------------------------------------------------------------------------- raw calls
+# fmpy's convenience methods raise above fmi2Warning and drop the status otherwise;
+# these return the exact fmi2Status of one call.
+
+
+def raw_set_real(inst: Instance, vr: int, value: float) -> int:
+    from ctypes import c_double, c_uint
+
+    return status_of(lambda: inst.fmu.fmi2SetReal(
+        inst.fmu.component, (c_uint * 1)(vr), 1, (c_double * 1)(value)))
+
+
+def raw_set_integer(inst: Instance, vr: int, value: int) -> int:
+    from ctypes import c_int, c_uint
+
+    return status_of(lambda: inst.fmu.fmi2SetInteger(
+        inst.fmu.component, (c_uint * 1)(vr), 1, (c_int * 1)(value)))
+
+
+def raw_set_boolean(inst: Instance, vr: int, value: bool) -> int:
+    from ctypes import c_int, c_uint
+
+    return status_of(lambda: inst.fmu.fmi2SetBoolean(
+        inst.fmu.component, (c_uint * 1)(vr), 1, (c_int * 1)(1 if value else 0)))
+
+
+def raw_set_string(inst: Instance, vr: int, value: str) -> int:
+    from ctypes import c_char_p, c_uint
+
+    return status_of(lambda: inst.fmu.fmi2SetString(
+        inst.fmu.component, (c_uint * 1)(vr), 1, (c_char_p * 1)(value.encode())))
+
+
+def raw_get(inst: Instance, kind: str, vrs: Sequence[int]) -> int:
+    """Status of fmi2Get<kind> for these value references (values discarded)."""
+    from ctypes import c_char_p, c_double, c_int, c_uint
+
+    ctype = {"Real": c_double, "Integer": c_int, "Boolean": c_int, "String": c_char_p}[kind]
+    n = len(vrs)
+    fn = getattr(inst.fmu, f"fmi2Get{kind}")
+    return status_of(lambda: fn(inst.fmu.component, (c_uint * n)(*vrs), n, (ctype * n)()))
+
+
+def raw_do_step(inst: Instance, t: float, h: float) -> int:
+    return status_of(lambda: inst.fmu.fmi2DoStep(inst.fmu.component, t, h, 1))
+
+
+def logged(inst: Instance, *needles, min_status: int = FMI2_ERROR) -> bool:
+    """Whether one message of at least `min_status` contains every needle
+    (case-insensitive; a tuple needle matches when any of its strings does)."""
+    for status, _, text in inst.messages:
+        if status < min_status:
+            continue
+        low = text.lower()
+        if all(any(n.lower() in low for n in (needle if isinstance(needle, tuple) else (needle,)))
+               for needle in needles):
+            return True
+    return False
+
+
+def messages_text(inst: Instance) -> str:
+    return "\n".join(f"  [{STATUS_NAMES[s] if 0 <= s < 6 else s}] {c}: {t}"
+                     for s, c, t in inst.messages) or "  (no message)"
