@@ -286,7 +286,10 @@ fn generate(file: &Path, module: &str, out: &mut String) {
 
 fn main() {
     let mut out = String::new();
-    for (file, module) in [("modelDescription/modelDescription.xml", "dynamic_stall")] {
+    for (file, module) in [
+        ("modelDescription/modelDescription.xml", "dynamic_stall"),
+        ("modelDescription/AirfoilSection.xml", "airfoil_section"),
+    ] {
         println!("cargo:rerun-if-changed={file}");
         generate(Path::new(file), module, &mut out);
     }

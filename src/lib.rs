@@ -9,17 +9,21 @@
 //! - [`model`]: what the layer needs of a model; [`variables`]: the tables `build.rs`
 //!   generates from `modelDescription/`; [`registry`]: GUID → model.
 //! - [`slave`]: the DynamicStall model: parameters, inputs, substeps, outputs, state.
+//! - [`section`]: the AirfoilSection model, the 2-DOF typical section of Eq. 24.
+//! - [`aeroelastic`]: section + aerodynamics in one RK4, the co-simulation's cross-check.
 //! - [`kinematics`]: rates from the inputs or from sampled inputs and host derivatives.
 //! - [`aero`]: the physics, no FMI in sight.
 //! - [`ode`]: RK4; [`state_codec`]: the byte form of FMU states.
 
 pub mod aero;
+pub mod aeroelastic;
 pub mod fmi2;
 pub mod kinematics;
 pub mod model;
 pub mod ode;
 pub mod polar;
 pub mod registry;
+pub mod section;
 pub mod slave;
 pub mod state_codec;
 pub mod variables;

@@ -1,1 +1,192 @@
-//! stub (lead), replaced by the aero work
+//! Static airfoil data of the paper's Appendix, in degrees: NACA 0012 (Appendix I,
+//! analytic and Mach-dependent, with its stall deltas ΔCz, ΔCm, ΔCd) and NACA 23010
+//! (Appendix II, linear, attached flow only).
+//!
+//! Appendix I is written for θ ≥ θd only. It is extended to negative angles by the
+//! symmetry of a symmetric section: ΔCz and ΔCm odd, ΔCd even. ΔCd (Eq. A6) is held at
+//! its θmax value beyond θmax = 25 deg, where its power law stops being defined.
+
+use super::coefficients::MachFactors;
+use super::AirfoilKind;
+
+/// Eq. A5: NACA 0012 linear (zero-lift) drag coefficient Cd0 = CdL.
+pub const NACA0012_DRAG_LINEAR: f64 = 0.008;
+/// Eq. A6: NACA 0012 drag coefficient reached at θmax, the 0.30 of (Cd0 − 0.30).
+pub const NACA0012_DRAG_AT_THETA_MAX: f64 = 0.30;
+/// Eq. A6: θmax = 25 deg, the end of the drag power law.
+pub const NACA0012_THETA_MAX_DEG: f64 = 25.0;
+
+/// Eq. A7: NACA 23010 lift-curve slope, per degree of effective angle.
+pub const NACA23010_LIFT_SLOPE_PER_DEG: f64 = 0.11831;
+/// Eq. A8: NACA 23010 moment-curve slope about the quarter chord, per degree.
+pub const NACA23010_MOMENT_SLOPE_PER_DEG: f64 = 0.001666;
+/// NACA 23010 drag coefficient (Appendix II gives none). Choice: the paper's own
+/// linear drag Cd0 = 0.008 of the NACA 0012 (Eq. A5), a section of similar thickness,
+/// at similar Reynolds number; documented in `docs/models.md`.
+pub const NACA23010_DRAG_LINEAR: f64 = 0.008;
+/// NACA 23010 attached-flow limit |α_eff| (deg), used both as its static stall angle θd
+/// (the `stalled` flag) and as the edge of the credible range of the linear data.
+/// Choice (see `docs/models.md`): the linear law CzL = 0.11831 θ reaches CLmax ≈ 1.2,
+/// typical of the 23010 at M ≈ 0.4, at about 10 deg; the paper's Fig. 4 cases stay
+/// within ±5.3 deg.
+pub const NACA23010_ATTACHED_LIMIT_DEG: f64 = 10.0;
+
+/// The linear static coefficients at one effective angle (Eqs. A1, A3, A5 / A7, A8).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearCoefficients {
+    /// CzL, linear lift extrapolated into stall.
+    pub lift: f64,
+    /// CmL, linear quarter-chord moment extrapolated into stall.
+    pub moment: f64,
+    /// CdL, linear drag extrapolated into stall.
+    pub drag: f64,
+}
+
+/// The stall deltas ΔCz, ΔCm, ΔCd at one effective angle (Eqs. A2, A4, A6):
+/// the static polar is Cz = CzL − ΔCz, Cm = CmL − ΔCm, Cd = CdL − ΔCd.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct StallDeltas {
+    pub lift: f64,
+    pub moment: f64,
+    pub drag: f64,
+}
+
+/// The Mach-dependent constants of one airfoil at one Mach number, computed once per
+/// evaluation; angles in degrees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StaticAirfoil {
+    pub kind: AirfoilKind,
+    pub mach: f64,
+    /// ∂CzL/∂θ per degree: p0 of Eq. A1 (NACA 0012) or 0.11831 (Eq. A7).
+    pub lift_slope_per_deg: f64,
+    /// d(∂CzL/∂θ)/dM per degree, for the Eq. 17 realization in time-varying Mach.
+    pub lift_slope_per_deg_dmach: f64,
+    /// ∂CmL/∂θ per degree: 0 (Eq. A3) or 0.001666 (Eq. A8).
+    pub moment_slope_per_deg: f64,
+    /// CdL: Cd0 (Eq. A5) or the documented 23010 constant.
+    pub drag_linear: f64,
+    /// Static stall angle θd (deg): 15(1 − M²) below Eq. A2, or the 23010 limit.
+    pub stall_angle_deg: f64,
+    /// Eq. A2: p1 = 0.1 M⁴.
+    lift_post_stall_slope_per_deg: f64,
+    /// Eq. A2: c1 = 0.7(1 − M).
+    lift_stall_scale: f64,
+    /// Eq. A2: h1 = −0.5 + (1.5 − M) M².
+    lift_stall_rate_per_deg: f64,
+}
+
+impl StaticAirfoil {
+    /// The constants of `kind` at Mach number `mach` (0 ≤ M < 1).
+    #[inline]
+    pub fn at_mach(kind: AirfoilKind, mach: f64) -> Self {
+        Self::from_factors(kind, &MachFactors::new(mach))
+    }
+
+    #[inline]
+    pub fn from_factors(kind: AirfoilKind, f: &MachFactors) -> Self {
+        let mach = f.mach;
+        match kind {
+            AirfoilKind::Naca0012 => {
+                let m2 = f.mach_sq;
+                let m4 = m2 * m2;
+                let m8 = m4 * m4;
+                let one_minus_m2 = 1.0 - m2;
+                // Eq. A1: p0 = 0.10 (1 − M⁸) / √(1 − M²).
+                let p0 = 0.10 * (1.0 - m8) * f.inv_beta;
+                // dp0/dM = 0.1 [−8M⁷ + (1 − M⁸) M/(1 − M²)] / √(1 − M²)
+                let dp0_dmach =
+                    0.10 * (-8.0 * m4 * m2 * mach + (1.0 - m8) * mach * f.inv_beta * f.inv_beta) * f.inv_beta;
+                Self {
+                    kind,
+                    mach,
+                    lift_slope_per_deg: p0,
+                    lift_slope_per_deg_dmach: dp0_dmach,
+                    moment_slope_per_deg: 0.0,
+                    drag_linear: NACA0012_DRAG_LINEAR,
+                    // Below Eq. A2: θd = 15 (1 − M²).
+                    stall_angle_deg: 15.0 * one_minus_m2,
+                    lift_post_stall_slope_per_deg: 0.1 * m4,
+                    lift_stall_scale: 0.7 * (1.0 - mach),
+                    lift_stall_rate_per_deg: -0.5 + (1.5 - mach) * m2,
+                }
+            }
+            AirfoilKind::Naca23010 => Self {
+                kind,
+                mach,
+                lift_slope_per_deg: NACA23010_LIFT_SLOPE_PER_DEG,
+                lift_slope_per_deg_dmach: 0.0,
+                moment_slope_per_deg: NACA23010_MOMENT_SLOPE_PER_DEG,
+                drag_linear: NACA23010_DRAG_LINEAR,
+                stall_angle_deg: NACA23010_ATTACHED_LIMIT_DEG,
+                lift_post_stall_slope_per_deg: 0.0,
+                lift_stall_scale: 0.0,
+                lift_stall_rate_per_deg: 0.0,
+            },
+        }
+    }
+
+    /// CzL, CmL, CdL at effective angle `alpha_deg` (Eqs. A1, A3, A5 or A7, A8).
+    #[inline]
+    pub fn linear(&self, alpha_deg: f64) -> LinearCoefficients {
+        LinearCoefficients {
+            lift: self.lift_slope_per_deg * alpha_deg,
+            moment: self.moment_slope_per_deg * alpha_deg,
+            drag: self.drag_linear,
+        }
+    }
+
+    /// `stalled`: |α_eff| at or beyond the static stall angle θd(M).
+    #[inline]
+    pub fn is_stalled(&self, alpha_deg: f64) -> bool {
+        alpha_deg.abs() >= self.stall_angle_deg
+    }
+
+    /// true where the data are used outside the range where they are credible:
+    /// the NACA 23010 linear data past [`NACA23010_ATTACHED_LIMIT_DEG`].
+    #[inline]
+    pub fn outside_credible_range(&self, alpha_deg: f64) -> bool {
+        match self.kind {
+            AirfoilKind::Naca0012 => false,
+            AirfoilKind::Naca23010 => alpha_deg.abs() > NACA23010_ATTACHED_LIMIT_DEG,
+        }
+    }
+
+    /// ΔCz, ΔCm, ΔCd at effective angle `alpha_deg` (Eqs. A2, A4, A6; zero below θd and
+    /// for the linear NACA 23010). Negative angles by symmetry: ΔCz, ΔCm odd, ΔCd even.
+    /// The transcendental Mach terms of A4 and A6 are evaluated only when stalled.
+    /// exp(x) − 1 rather than exp_m1 (three times dearer): near θd, where the two differ,
+    /// the term itself is below 1e-3 and the absolute difference below 1e-16.
+    #[inline]
+    pub fn stall_deltas(&self, alpha_deg: f64) -> StallDeltas {
+        let theta_deg = alpha_deg.abs();
+        if self.kind != AirfoilKind::Naca0012 || theta_deg.is_nan() || theta_deg < self.stall_angle_deg {
+            return StallDeltas::default();
+        }
+        let mach = self.mach;
+        let theta_d = self.stall_angle_deg;
+        let beyond_stall_deg = theta_deg - theta_d;
+        // Eq. A2: ΔCz = (p0 − p1)(θ − θd) − c1 {exp[h1(θ − θd)] − 1}.
+        let delta_lift = (self.lift_slope_per_deg - self.lift_post_stall_slope_per_deg) * beyond_stall_deg
+            - self.lift_stall_scale * ((self.lift_stall_rate_per_deg * beyond_stall_deg).exp() - 1.0);
+        // Eq. A4: ΔCm = c2 {exp[h2(θ − θd)] − 1},
+        // c2 = −0.09 − 0.08 exp[−30(M − 0.6)²], h2 = −0.4 − 0.21 atan[22(0.45 − M)].
+        let c2 = -0.09 - 0.08 * (-30.0 * (mach - 0.6) * (mach - 0.6)).exp();
+        let h2 = -0.4 - 0.21 * (22.0 * (0.45 - mach)).atan();
+        let delta_moment = c2 * ((h2 * beyond_stall_deg).exp() - 1.0);
+        // Eq. A6: ΔCd = (Cd0 − 0.30){1 − [(θmax − θ)/(θmax − θd)]^u},
+        // θMach = 18 − 2 atan(4M) (atan in radians, giving degrees), u = (θmax − θd)/(θMach − θd).
+        // Held at its θmax value, (Cd0 − 0.30), for θ ≥ θmax.
+        let drag_span = NACA0012_DRAG_LINEAR - NACA0012_DRAG_AT_THETA_MAX;
+        let delta_drag = if theta_deg >= NACA0012_THETA_MAX_DEG {
+            drag_span
+        } else {
+            let theta_mach_deg = 18.0 - 2.0 * (4.0 * mach).atan();
+            let exponent = (NACA0012_THETA_MAX_DEG - theta_d) / (theta_mach_deg - theta_d);
+            let fraction = (NACA0012_THETA_MAX_DEG - theta_deg) / (NACA0012_THETA_MAX_DEG - theta_d);
+            // fraction^u as exp(u ln fraction): fraction ∈ (0, 1], half the cost of powf.
+            drag_span * (1.0 - (exponent * fraction.ln()).exp())
+        };
+        let sign = if alpha_deg < 0.0 { -1.0 } else { 1.0 };
+        StallDeltas { lift: sign * delta_lift, moment: sign * delta_moment, drag: delta_drag }
+    }
+}

@@ -4,12 +4,17 @@
 //!
 //! Units: every quantity that crosses this module's boundary is SI (rad, m, m/s, s).
 //! Inside, the ONERA equations work in degrees as the paper writes them; the one
-//! conversion point is [`onera::effective_angle_deg`] (see `docs/models.md`).
+//! conversion point is [`onera::OneraKinematics::from_motion`] (see `docs/models.md`).
+//! The public entry points are the methods of [`AeroConfig`] at the end of this file.
 
 pub mod airfoil;
 pub mod coefficients;
 pub mod onera;
 pub mod quasi_steady;
+pub mod validation;
+
+#[cfg(test)]
+mod tests;
 
 use nalgebra::SVector;
 
@@ -196,5 +201,160 @@ pub struct AeroError(pub String);
 impl std::fmt::Display for AeroError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.0)
+    }
+}
+
+impl AeroConfig {
+    /// Checks every parameter: finite; semichord, span, air_density, speed_of_sound > 0;
+    /// 0 <= mach_number < 1; the stall equations damped (a0 > 0, a1 >= 0, r0 > 0, r1 >= 0
+    /// for lift, moment, drag); the C(k) denominator stable (ck_B2, ck_B3 > 0).
+    /// The message names the FMU variable (`semichord`, `lift_a0`, `ck_B3`, ...) and its value.
+    pub fn validate(&self) -> Result<(), AeroError> {
+        validation::validate_config(self)
+    }
+
+    /// Checks a motion: every field finite; velocity > 0; Mach number in use < 1.
+    /// The message names the FMU input variable (`pitch`, `velocity`, ...) and its value.
+    pub fn check_motion(&self, m: &Motion) -> Result<(), AeroError> {
+        validation::check_motion(self, m)
+    }
+
+    /// Mach number in use: V/speed_of_sound if `mach_from_velocity`, else `mach_number`.
+    #[inline]
+    pub fn mach(&self, m: &Motion) -> f64 {
+        if self.mach_from_velocity {
+            m.velocity_mps / self.speed_of_sound_mps
+        } else {
+            self.mach_number
+        }
+    }
+
+    /// dx/dt of the aerodynamic states for this motion (zero for the quasi-steady model).
+    /// Allocation-free; no panics for finite input.
+    #[inline]
+    pub fn derivatives(&self, m: &Motion, x: &AeroState) -> AeroState {
+        self.at_motion(m).derivatives(x)
+    }
+
+    /// Loads, coefficients and diagnostics consistent with the states `x` and the motion
+    /// `m` (direct feedthrough of the rates and accelerations).
+    #[inline]
+    pub fn loads(&self, m: &Motion, x: &AeroState) -> Loads {
+        self.at_motion(m).loads(x)
+    }
+
+    /// Modulus (1/s) of the fastest eigenvalue of the state equations at this instant
+    /// (they are linear in the states; their coefficients depend on the motion only):
+    /// bounds the RK4 substep by `ode::RK4_STABLE_RADIUS / fastest_rate_per_s`.
+    /// Zero for the quasi-steady model.
+    #[inline]
+    pub fn fastest_rate_per_s(&self, m: &Motion, _x: &AeroState) -> f64 {
+        self.at_motion(m).fastest_rate_per_s()
+    }
+
+    /// The model at one motion, its Mach- and angle-dependent coefficients computed once,
+    /// for any number of state vectors: `derivatives`, `loads` and `fastest_rate_per_s`
+    /// above are this followed by one evaluation. A driver can share one between RK4's
+    /// two midpoint evaluations, and reuse a substep's end for the next one's start.
+    #[inline]
+    pub fn at_motion(&self, m: &Motion) -> AeroInstant<'_> {
+        AeroInstant {
+            config: self,
+            motion: *m,
+            onera: match self.model {
+                ModelKind::QuasiSteady => None,
+                ModelKind::Petot | ModelKind::Modified => Some(onera::OneraInstant::new(self, m)),
+            },
+        }
+    }
+}
+
+/// The model evaluated at one motion (see [`AeroConfig::at_motion`]).
+#[derive(Clone, Copy, Debug)]
+pub struct AeroInstant<'a> {
+    config: &'a AeroConfig,
+    motion: Motion,
+    /// The ONERA coefficients at this motion (Petot and modified; `None` if quasi-steady).
+    onera: Option<onera::OneraInstant>,
+}
+
+impl AeroInstant<'_> {
+    /// dx/dt at this motion; see [`AeroConfig::derivatives`].
+    #[inline]
+    pub fn derivatives(&self, x: &AeroState) -> AeroState {
+        match &self.onera {
+            None => AeroState::zeros(),
+            Some(onera) => onera.derivatives(x),
+        }
+    }
+
+    /// Loads at this motion; see [`AeroConfig::loads`].
+    #[inline]
+    pub fn loads(&self, x: &AeroState) -> Loads {
+        match &self.onera {
+            None => quasi_steady::loads(self.config, &self.motion),
+            Some(onera) => onera.loads(self.config, x),
+        }
+    }
+
+    /// Fastest eigenvalue modulus at this motion; see [`AeroConfig::fastest_rate_per_s`].
+    #[inline]
+    pub fn fastest_rate_per_s(&self) -> f64 {
+        match &self.onera {
+            None => 0.0,
+            Some(onera) => onera.fastest_rate_per_s(),
+        }
+    }
+}
+
+impl AeroConfig {
+    /// Where the effective angle crosses the static stall angle ±θd(M) between the
+    /// motions `m0` and `m1` of one step, as a fraction in [0, 1] of that step (linear
+    /// interpolation of |α_eff| − θd); `None` if it does not cross or nothing kinks there.
+    ///
+    /// ΔCz, ΔCm, ΔCd (Eqs. A2–A6) are continuous at θd but their slope jumps, so an RK4
+    /// step straddling θd is only second-order accurate there. Ending a substep at this
+    /// fraction restores fourth order (see `docs/models.md`, "Integrator").
+    pub fn stall_crossing_fraction(&self, m0: &Motion, m1: &Motion) -> Option<f64> {
+        if self.model == ModelKind::QuasiSteady || self.airfoil != AirfoilKind::Naca0012 {
+            return None;
+        }
+        let margin = |m: &Motion| {
+            let alpha_deg = (m.pitch_rad + m.plunge_vel_mps / m.velocity_mps) * onera::DEG_PER_RAD;
+            alpha_deg.abs() - airfoil::StaticAirfoil::at_mach(self.airfoil, self.mach(m)).stall_angle_deg
+        };
+        let (g0, g1) = (margin(m0), margin(m1));
+        if (g0 < 0.0) == (g1 < 0.0) || !(g0 - g1).is_finite() {
+            return None;
+        }
+        Some((g0 / (g0 - g1)).clamp(0.0, 1.0))
+    }
+}
+
+/// Dimensional loads and diagnostics from the coefficients: q = ½ρV², S = 2b·span,
+/// L = CL q S, D = CD q S, M = CM q S 2b.
+#[inline]
+pub(crate) fn loads_from_coefficients(
+    cfg: &AeroConfig,
+    v_mps: f64,
+    (cl, cm, cd): (f64, f64, f64),
+    alpha_eff_rad: f64,
+    airfoil: &airfoil::StaticAirfoil,
+    lift_circulatory_rate: f64,
+) -> Loads {
+    let dynamic_pressure_area = 0.5 * cfg.air_density_kgpm3 * v_mps * v_mps * 2.0 * cfg.semichord_m * cfg.span_m;
+    let alpha_eff_deg = alpha_eff_rad * onera::DEG_PER_RAD;
+    Loads {
+        cl,
+        cm,
+        cd,
+        lift_n: cl * dynamic_pressure_area,
+        moment_nm: cm * dynamic_pressure_area * 2.0 * cfg.semichord_m,
+        drag_n: cd * dynamic_pressure_area,
+        alpha_eff_rad,
+        mach: airfoil.mach,
+        stalled: airfoil.is_stalled(alpha_eff_deg),
+        lift_circulatory_rate,
+        outside_credible_range: airfoil.outside_credible_range(alpha_eff_deg),
     }
 }

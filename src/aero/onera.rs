@@ -1,24 +1,229 @@
-//! TEMPORARY STUB by the lead so the FMI layer compiles; replaced by the aero work.
-use super::*;
-pub fn effective_angle_deg(m: &Motion) -> f64 { (m.pitch_rad + m.plunge_vel_mps / m.velocity_mps).to_degrees() }
-impl AeroConfig {
-    pub fn validate(&self) -> Result<(), AeroError> { Ok(()) }
-    pub fn check_motion(&self, m: &Motion) -> Result<(), AeroError> {
-        if !(m.velocity_mps > 0.0) { return Err(AeroError(format!("velocity = {} m/s: the oncoming flow speed must be > 0", m.velocity_mps))); }
-        Ok(())
+//! The ONERA EDLin equations as the paper prints them: Petot's lift (Eqs. 1–3), the
+//! modified lift with the second-order C(k) (Eqs. 16–18), and moment and drag (Eqs. 4–7).
+//!
+//! The equations work in degrees (the paper: the effective angle is in degrees; s, k̃, σ
+//! carry π/180). The one SI → degree conversion is [`OneraKinematics::from_motion`]:
+//! W0 = V θ + ḣ and W1 = b θ̇ in deg·m/s, their rates in deg·m/s², α_eff in deg.
+
+use super::airfoil::{StallDeltas, StaticAirfoil};
+use super::coefficients::{largest_root_modulus, LoadCoefficients, MachFactors, StallCoefficients, StateCoefficients};
+use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion};
+
+/// Degrees per radian: the single SI → degree factor of the ONERA equations.
+pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
+
+/// The motion as the ONERA equations see it: angles in degrees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OneraKinematics {
+    /// V, m/s.
+    pub v_mps: f64,
+    /// 1/V, s/m.
+    pub inv_v_spm: f64,
+    /// V/b, 1/s.
+    pub v_over_b_per_s: f64,
+    /// Effective angle W0/V = θ + ḣ/V, deg.
+    pub alpha_eff_deg: f64,
+    /// W0 = V(ḣ/V + θ), deg·m/s.
+    pub w0_degmps: f64,
+    /// W1 = b θ̇, deg·m/s.
+    pub w1_degmps: f64,
+    /// Ẇ0 = ḧ + V̇ θ + V θ̇, deg·m/s².
+    pub w0_rate_degmps2: f64,
+    /// Ẇ1 = b θ̈, deg·m/s².
+    pub w1_rate_degmps2: f64,
+}
+
+impl OneraKinematics {
+    /// The one place where SI angles become the degrees of the ONERA equations.
+    #[inline]
+    pub fn from_motion(semichord_m: f64, m: &Motion) -> Self {
+        let v = m.velocity_mps;
+        let inv_v = 1.0 / v;
+        let w0_radmps = v * m.pitch_rad + m.plunge_vel_mps;
+        Self {
+            v_mps: v,
+            inv_v_spm: inv_v,
+            v_over_b_per_s: v / semichord_m,
+            alpha_eff_deg: w0_radmps * inv_v * DEG_PER_RAD,
+            w0_degmps: w0_radmps * DEG_PER_RAD,
+            w1_degmps: semichord_m * m.pitch_rate_radps * DEG_PER_RAD,
+            w0_rate_degmps2: (m.plunge_acc_mps2 + m.velocity_rate_mps2 * m.pitch_rad + v * m.pitch_rate_radps)
+                * DEG_PER_RAD,
+            w1_rate_degmps2: semichord_m * m.pitch_acc_radps2 * DEG_PER_RAD,
+        }
     }
-    pub fn mach(&self, m: &Motion) -> f64 { m.velocity_mps / self.speed_of_sound_mps }
-    pub fn derivatives(&self, _m: &Motion, _x: &AeroState) -> AeroState { AeroState::zeros() }
-    pub fn loads(&self, m: &Motion, _x: &AeroState) -> Loads {
-        let b = self.semichord_m; let v = m.velocity_mps;
-        let w0 = m.plunge_vel_mps + v * m.pitch_rad; let w1 = b * m.pitch_rate_radps;
-        let w0d = m.plunge_acc_mps2 + m.velocity_rate_mps2 * m.pitch_rad + v * m.pitch_rate_radps; let w1d = b * m.pitch_acc_radps2;
-        let pi = std::f64::consts::PI;
-        let q = 0.5 * self.air_density_kgpm3 * v * v; let s = 2.0 * b * self.span_m;
-        let lift = 0.5 * self.air_density_kgpm3 * s * (pi * b * (w0d + 0.5 * w1d) + v * (2.0 * pi * w0 + 2.0 * pi * w1));
-        let mom = 0.5 * self.air_density_kgpm3 * s * 2.0 * b * (-pi / 4.0 * b * w0d - pi / 4.0 * v * w1 - 3.0 * pi / 16.0 * b * w1d);
-        Loads { cl: lift / (q * s), cm: mom / (q * s * 2.0 * b), cd: 0.008, lift_n: lift, moment_nm: mom, drag_n: 0.008 * q * s,
-            alpha_eff_rad: m.pitch_rad + m.plunge_vel_mps / v, mach: self.mach(m), ..Default::default() }
+}
+
+/// The state equations at one motion in affine form, dx/dt = A x + f: the state
+/// vector enters linearly, the motion only through A and f.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct StateEquations {
+    /// dΓ1/dt = gamma1_from_gamma1 Γ1 + gamma1_from_aux y + gamma1_forcing.
+    pub gamma1_from_gamma1: f64,
+    pub gamma1_from_aux: f64,
+    pub gamma1_forcing: f64,
+    /// dy/dt = aux_from_gamma1 Γ1 + aux_from_aux y + aux_forcing (modified only).
+    pub aux_from_gamma1: f64,
+    pub aux_from_aux: f64,
+    pub aux_forcing: f64,
+    /// Stall equations of lift, moment, drag (Eqs. 3/18, 5, 7):
+    /// Γ̈ = −damping Γ̇ − stiffness Γ + forcing, damping = a V/b, stiffness = r (V/b)²,
+    /// forcing = −[r (V/b)² V ΔC + E (V/b) Ẇ0].
+    pub stall_damping_per_s: [f64; 3],
+    pub stall_stiffness_per_s2: [f64; 3],
+    pub stall_forcing: [f64; 3],
+}
+
+/// Everything the state equations and loads need at one motion, evaluated once.
+#[derive(Clone, Copy, Debug)]
+pub struct OneraInstant {
+    pub kinematics: OneraKinematics,
+    pub mach_factors: MachFactors,
+    pub airfoil: StaticAirfoil,
+    pub deltas: StallDeltas,
+    pub stall: StallCoefficients,
+    pub equations: StateEquations,
+}
+
+impl OneraInstant {
+    #[inline]
+    pub fn new(cfg: &AeroConfig, m: &Motion) -> Self {
+        let k = OneraKinematics::from_motion(cfg.semichord_m, m);
+        let mach = cfg.mach(m);
+        let mach_factors = MachFactors::new(mach);
+        let airfoil = StaticAirfoil::from_factors(cfg.airfoil, &mach_factors);
+        let deltas = airfoil.stall_deltas(k.alpha_eff_deg);
+        let stall = StallCoefficients::new(&cfg.onera, deltas.lift, k.alpha_eff_deg);
+        let c = StateCoefficients::from_factors(&mach_factors);
+        let omega = k.v_over_b_per_s;
+        let omega2 = omega * omega;
+        let slope = airfoil.lift_slope_per_deg;
+        // u = ∂CzL/∂θ W0 + σ W1: the quasi-steady circulation Γ1 tends to (m/s).
+        let quasi_steady_input = slope * k.w0_degmps + c.sigma_per_deg * k.w1_degmps;
+        let mut eq = StateEquations::default();
+        match cfg.model {
+            ModelKind::QuasiSteady => {}
+            ModelKind::Petot => {
+                // Eq. 2: Γ̇1 + λ(V/b)Γ1 = λ(V/b)(∂CzL/∂θ W0 + σ W1) + (α̃ ∂CzL/∂θ + d) Ẇ0 + α̃ σ Ẇ1.
+                eq.gamma1_from_gamma1 = -c.lambda * omega;
+                eq.gamma1_forcing = c.lambda * omega * quasi_steady_input
+                    + (c.alpha_tilde * slope + stall.lift_d) * k.w0_rate_degmps2
+                    + c.alpha_tilde * c.sigma_per_deg * k.w1_rate_degmps2;
+            }
+            ModelKind::Modified => {
+                // Eq. 17, realized without Ẅ0, Ẅ1 (derivation in docs/models.md): with
+                // c = ∂CzL/∂θ, u = c W0 + σ W1, g = c Ẇ0 + σ Ẇ1 and y = Γ̇1 − A1 g,
+                //   Γ̇1 = y + A1 g,
+                //   ẏ = (V/b)² (A3 u − B3 Γ1) + (V/b)(A2 g − B2 Γ̇1) − A1 (ċ Ẇ0 + σ̇ Ẇ1),
+                // ċ = (dc/dM) Ṁ, σ̇ = (dσ/dM) Ṁ. Exact for time-varying V and M.
+                let ck = &cfg.lift_deficiency;
+                // dM/dt = V̇/a = V̇ M/V when M = V/a; 0 for a fixed Mach number.
+                let mach_rate_per_s =
+                    if cfg.mach_from_velocity { m.velocity_rate_mps2 * mach * k.inv_v_spm } else { 0.0 };
+                let input_rate = slope * k.w0_rate_degmps2 + c.sigma_per_deg * k.w1_rate_degmps2;
+                let coefficient_rate = mach_rate_per_s
+                    * (airfoil.lift_slope_per_deg_dmach * k.w0_rate_degmps2
+                        + c.sigma_per_deg_dmach * k.w1_rate_degmps2);
+                eq.gamma1_from_aux = 1.0;
+                eq.gamma1_forcing = ck.a1 * input_rate;
+                eq.aux_from_gamma1 = -ck.b3 * omega2;
+                eq.aux_from_aux = -ck.b2 * omega;
+                eq.aux_forcing = omega2 * ck.a3 * quasi_steady_input + omega * (ck.a2 - ck.b2 * ck.a1) * input_rate
+                    - ck.a1 * coefficient_rate;
+            }
+        }
+        // Eqs. 3 = 18, 5, 7: Γ̈ + a(V/b)Γ̇ + r(V/b)²Γ = −[r(V/b)² V ΔC + E(V/b) Ẇ0].
+        let loads = [
+            (stall.lift_a, stall.lift_r, stall.lift_e, deltas.lift),
+            (stall.moment_a, stall.moment_r, stall.moment_e, deltas.moment),
+            (stall.drag_a, stall.drag_r, stall.drag_e, deltas.drag),
+        ];
+        for (i, (a, r, e, delta)) in loads.into_iter().enumerate() {
+            eq.stall_damping_per_s[i] = a * omega;
+            eq.stall_stiffness_per_s2[i] = r * omega2;
+            eq.stall_forcing[i] = -(r * omega2 * k.v_mps * delta + e * omega * k.w0_rate_degmps2);
+        }
+        Self { kinematics: k, mach_factors, airfoil, deltas, stall, equations: eq }
     }
-    pub fn fastest_rate_per_s(&self, _m: &Motion, _x: &AeroState) -> f64 { 0.0 }
+
+    /// dΓ1/dt and dy/dt of the attached-flow lift state and its auxiliary.
+    #[inline]
+    pub fn lift_circulatory_rates(&self, x: &AeroState) -> (f64, f64) {
+        let eq = &self.equations;
+        let gamma1 = x[state::LIFT_CIRCULATORY];
+        let aux = x[state::LIFT_CIRCULATORY_AUX];
+        (
+            eq.gamma1_from_gamma1 * gamma1 + eq.gamma1_from_aux * aux + eq.gamma1_forcing,
+            eq.aux_from_gamma1 * gamma1 + eq.aux_from_aux * aux + eq.aux_forcing,
+        )
+    }
+
+    /// dx/dt of the whole state vector (Petot or modified).
+    #[inline]
+    pub fn derivatives(&self, x: &AeroState) -> AeroState {
+        let (gamma1_rate, aux_rate) = self.lift_circulatory_rates(x);
+        let eq = &self.equations;
+        let mut dx = AeroState::zeros();
+        dx[state::LIFT_CIRCULATORY] = gamma1_rate;
+        dx[state::LIFT_CIRCULATORY_AUX] = aux_rate;
+        let stall_states = [
+            (state::LIFT_STALL, state::LIFT_STALL_RATE),
+            (state::MOMENT_STALL, state::MOMENT_STALL_RATE),
+            (state::DRAG_STALL, state::DRAG_STALL_RATE),
+        ];
+        for (i, (value, rate)) in stall_states.into_iter().enumerate() {
+            dx[value] = x[rate];
+            dx[rate] =
+                eq.stall_forcing[i] - eq.stall_damping_per_s[i] * x[rate] - eq.stall_stiffness_per_s2[i] * x[value];
+        }
+        dx
+    }
+
+    /// Loads from Eqs. 1/16 (lift), 4 (moment), 6 (drag), divided by q S (and 2b):
+    ///   CL = [s b Ẇ0 + k̃ b Ẇ1 + V Γ1 + V Γ2] / V²,
+    ///   CM = CmL + [(σ̃m + dm) b Ẇ0 + σm V W1 + sm b Ẇ1 + V Γm2] / V²,
+    ///   CD = CdL + [σd b Ẇ0 + V Γd2] / V².
+    #[inline]
+    pub fn loads(&self, cfg: &AeroConfig, x: &AeroState) -> Loads {
+        let k = &self.kinematics;
+        let st = &self.stall;
+        let load = LoadCoefficients::from_factors(&self.mach_factors);
+        let linear = self.airfoil.linear(k.alpha_eff_deg);
+        let b = cfg.semichord_m;
+        let v = k.v_mps;
+        let inv_v = k.inv_v_spm;
+        let inv_v2 = inv_v * inv_v;
+        // Eq. 1 (Petot) = Eq. 16 (modified).
+        let cl = (load.s_per_deg * b * k.w0_rate_degmps2 + load.k_tilde_per_deg * b * k.w1_rate_degmps2) * inv_v2
+            + (x[state::LIFT_CIRCULATORY] + x[state::LIFT_STALL]) * inv_v;
+        // Eq. 4, σm = σ0m + σ1m |ΔCz|.
+        let sigma_m = load.sigma0_m_per_deg + st.moment_sigma_stall_per_deg;
+        let cm = linear.moment
+            + ((load.sigma_tilde_m_per_deg + st.moment_d) * b * k.w0_rate_degmps2
+                + sigma_m * v * k.w1_degmps
+                + load.s_m_per_deg * b * k.w1_rate_degmps2)
+                * inv_v2
+            + x[state::MOMENT_STALL] * inv_v;
+        // Eq. 6.
+        let cd = linear.drag + st.drag_sigma * b * k.w0_rate_degmps2 * inv_v2 + x[state::DRAG_STALL] * inv_v;
+        let (gamma1_rate, _) = self.lift_circulatory_rates(x);
+        let alpha_eff_rad = k.alpha_eff_deg / DEG_PER_RAD;
+        super::loads_from_coefficients(cfg, v, (cl, cm, cd), alpha_eff_rad, &self.airfoil, gamma1_rate)
+    }
+
+    /// Modulus of the fastest eigenvalue of the (linear in x) state equations:
+    /// Γ1 (Petot: λV/b; modified: roots of s² + B2(V/b)s + B3(V/b)²) and the three
+    /// stall equations (roots of s² + a(V/b)s + r(V/b)²).
+    #[inline]
+    pub fn fastest_rate_per_s(&self) -> f64 {
+        let eq = &self.equations;
+        // The Γ1 block [[∂Γ̇1/∂Γ1, ∂Γ̇1/∂y], [∂ẏ/∂Γ1, ∂ẏ/∂y]] has s² − trace s + det.
+        let trace = eq.gamma1_from_gamma1 + eq.aux_from_aux;
+        let det = eq.gamma1_from_gamma1 * eq.aux_from_aux - eq.gamma1_from_aux * eq.aux_from_gamma1;
+        let mut fastest = largest_root_modulus(-trace, det);
+        for i in 0..3 {
+            fastest = fastest.max(largest_root_modulus(eq.stall_damping_per_s[i], eq.stall_stiffness_per_s2[i]));
+        }
+        fastest
+    }
 }

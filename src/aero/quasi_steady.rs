@@ -1,1 +1,31 @@
-//! stub (lead), replaced by the aero work
+//! The quasi-steady loads of Eqs. 22–23: Greenberg's theory with C(k) = 1, in radians
+//! with the thin-airfoil slope 2π as printed. No states; drag is the static linear CdL.
+
+use super::airfoil::StaticAirfoil;
+use super::onera::DEG_PER_RAD;
+use super::{AeroConfig, Loads, Motion};
+use std::f64::consts::PI;
+
+/// Loads of Eqs. 22–23, divided by q S (and 2b), in radians:
+///   CL = [π b (Ẇ0 + ½ Ẇ1) + V (2π W0 + 2π W1)] / V²      (Eq. 22)
+///   CM = [−(π/4) b Ẇ0 − (π/4) V W1 − (3π/16) b Ẇ1] / V²   (Eq. 23)
+///   CD = CdL (choice: the paper gives no quasi-steady drag).
+/// W0 = Vθ + ḣ, W1 = bθ̇ (m/s), Ẇ0 = ḧ + V̇θ + Vθ̇, Ẇ1 = bθ̈ (m/s²).
+#[inline]
+pub fn loads(cfg: &AeroConfig, m: &Motion) -> Loads {
+    let b = cfg.semichord_m;
+    let v = m.velocity_mps;
+    let w0_mps = v * m.pitch_rad + m.plunge_vel_mps;
+    let w1_mps = b * m.pitch_rate_radps;
+    let w0_rate_mps2 = m.plunge_acc_mps2 + m.velocity_rate_mps2 * m.pitch_rad + v * m.pitch_rate_radps;
+    let w1_rate_mps2 = b * m.pitch_acc_radps2;
+    let inv_v2 = 1.0 / (v * v);
+    // Eq. 22
+    let cl = (PI * b * (w0_rate_mps2 + 0.5 * w1_rate_mps2) + v * 2.0 * PI * (w0_mps + w1_mps)) * inv_v2;
+    // Eq. 23
+    let cm = (-0.25 * PI * b * w0_rate_mps2 - 0.25 * PI * v * w1_mps - (3.0 * PI / 16.0) * b * w1_rate_mps2) * inv_v2;
+    let alpha_eff_rad = w0_mps / v;
+    let airfoil = StaticAirfoil::at_mach(cfg.airfoil, cfg.mach(m));
+    let cd = airfoil.linear(alpha_eff_rad * DEG_PER_RAD).drag;
+    super::loads_from_coefficients(cfg, v, (cl, cm, cd), alpha_eff_rad, &airfoil, 0.0)
+}

@@ -85,7 +85,8 @@ pub mod mask {
     pub const DO_STEP: u32 = m(&[StepComplete]);
     /// fmi2CancelStep is only legal while a step is pending, which never happens here.
     pub const CANCEL_STEP: u32 = 0;
-    pub const GET_STATUS: u32 = m(&[StepComplete, StepFailed, StepCanceled, Terminated]);
+    /// stepComplete, stepInProgress, stepFailed, terminated: not stepCanceled (FMI 2.0, 4.2.4).
+    pub const GET_STATUS: u32 = m(&[StepComplete, StepFailed, Terminated]);
 }
 
 /// Relative tolerance on `currentCommunicationPoint` against the instance's time.
@@ -506,18 +507,53 @@ impl Instance {
         let payload = &saved.bytes[header..saved.bytes.len() - 8];
         let mut r = Reader::new(payload);
         let fail = |e: ModelError| e.0;
+        let corrupt = |what: String| format!("serialized FMU state is corrupt: {what}");
         let machine = MachineState::from_code(r.u32().map_err(fail)?)
-            .ok_or_else(|| "serialized FMU state is corrupt: unknown machine state".to_string())?;
+            .filter(|s| !matches!(s, MachineState::Error | MachineState::Fatal))
+            .ok_or_else(|| corrupt("unknown machine state".into()))?;
         let start_time = r.f64().map_err(fail)?;
         let has_stop = r.bool().map_err(fail)?;
         let stop = r.f64().map_err(fail)?;
         let time = r.f64().map_err(fail)?;
+        if !(start_time.is_finite() && time.is_finite() && (!has_stop || stop.is_finite())) {
+            return Err(corrupt(format!("time = {time}, startTime = {start_time}, stopTime = {stop}")));
+        }
+        // The model may only be changed for good once its restored values are known to be
+        // possible ones: keep its present state to put back otherwise.
+        let mut present = crate::state_codec::Writer::default();
+        self.model.save(&mut present);
         self.model.restore(&mut r).map_err(fail)?;
+        if let Err(what) = self.check_restored_values() {
+            let back = self.model.restore(&mut Reader::new(&present.bytes));
+            debug_assert!(back.is_ok(), "a state the model saved itself must restore");
+            return Err(corrupt(what));
+        }
         self.state = machine;
         self.start_time = start_time;
         self.stop_time = has_stop.then_some(stop);
         self.time = time;
         Ok(fmi2OK)
+    }
+
+    /// After a restore: every Real parameter, input and local is finite, and every
+    /// parameter and input passes the model's own check — as any value set through
+    /// fmi2SetReal had to.
+    fn check_restored_values(&mut self) -> Result<(), String> {
+        for (i, v) in self.variables().iter().enumerate() {
+            if v.var_type != VarType::Real
+                || !matches!(v.causality, Causality::Parameter | Causality::Input | Causality::Local)
+            {
+                continue;
+            }
+            let Ok(x) = self.model.get_real(i) else { continue };
+            if !x.is_finite() {
+                return Err(format!("{} = {x}", v.name));
+            }
+            if v.causality != Causality::Local {
+                self.model.check_real(i, x).map_err(|e| format!("{} = {x}: {}", v.name, e.0))?;
+            }
+        }
+        Ok(())
     }
 
     /// Frees every FMU state this instance still owns.

@@ -1,0 +1,342 @@
+//! Benchmarks of the safe Rust core (no FMI layer): ns per RK4 substep of each model,
+//! attached and in deep stall, plus the pieces of a communication step around it.
+//!
+//! Own harness (`harness = false`), not criterion: criterion and its ~40 dependencies
+//! would be compiled on every CI run (`cargo test --all-targets` builds benches), and
+//! on this shared 2-core machine what we need is a median and a min–max over repeated
+//! samples, written as JSON for `scripts/bench`; that is 100 lines, not a dependency.
+//!
+//!   cargo bench --bench core                          all cases, 21 samples each
+//!   cargo bench --bench core -- --json out.json --repeats 31 --sample-ms 20
+//!   cargo test --bench core                           one short smoke pass (what CI runs)
+//!
+//! Motion: pitch about the quarter chord θ(t) = θ0 + Δθ sin ωt with ω = 2kV/c, no plunge,
+//! V = M·a (a = 330 m/s, NACA 0012 defaults), communication step 0.00314 s with one
+//! RK4 substep per step, as the FMU takes it at the default `max_step`. Each
+//! communication step's motion polynomial (`StepMotion`) is precomputed for 1024 steps
+//! (about 25 cycles) and replayed cyclically; the states run on through the cycles, so
+//! every substep depends on the last one, as in a simulation.
+
+use dynamic_stall::aero::{AeroConfig, AeroState, ModelKind, Motion};
+use dynamic_stall::kinematics::StepMotion;
+use dynamic_stall::model::{Environment, Model, NoLog};
+use dynamic_stall::ode::rk4_step;
+use dynamic_stall::slave::DynamicStall;
+use dynamic_stall::variables::dynamic_stall::idx;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// Communication step of the benchmark cases (s): the FMU's default `max_step`.
+const STEP_S: f64 = 0.00314;
+/// Number of precomputed communication steps replayed cyclically.
+const TABLE_LEN: usize = 1024;
+
+/// A pitch oscillation θ0 ± Δθ at reduced frequency k and Mach number M.
+#[derive(Clone, Copy)]
+struct Case {
+    name: &'static str,
+    mean_deg: f64,
+    amplitude_deg: f64,
+    reduced_frequency: f64,
+    mach: f64,
+}
+
+const CASES: [Case; 2] = [
+    Case { name: "attached", mean_deg: 5.0, amplitude_deg: 2.0, reduced_frequency: 0.1, mach: 0.3 },
+    Case { name: "deep_stall", mean_deg: 15.0, amplitude_deg: 10.0, reduced_frequency: 0.1, mach: 0.3 },
+];
+
+const MODELS: [(&str, ModelKind, i32); 3] = [
+    ("quasi_steady", ModelKind::QuasiSteady, idx::MODEL_QUASI_STEADY),
+    ("petot", ModelKind::Petot, idx::MODEL_PETOT),
+    ("modified", ModelKind::Modified, idx::MODEL_MODIFIED),
+];
+
+impl Case {
+    /// The motion at time `t` with its exact rates.
+    fn motion(&self, config: &AeroConfig, t: f64) -> Motion {
+        let v = self.mach * config.speed_of_sound_mps;
+        let omega = self.reduced_frequency * v / config.semichord_m;
+        let (amp, mean) = (self.amplitude_deg.to_radians(), self.mean_deg.to_radians());
+        let (s, c) = (omega * t).sin_cos();
+        Motion {
+            pitch_rad: mean + amp * s,
+            pitch_rate_radps: amp * omega * c,
+            pitch_acc_radps2: -amp * omega * omega * s,
+            velocity_mps: v,
+            ..Motion::default()
+        }
+    }
+
+    /// The motion polynomials of `TABLE_LEN` consecutive communication steps.
+    fn table(&self, config: &AeroConfig) -> Vec<StepMotion> {
+        (0..TABLE_LEN).map(|k| StepMotion::from_inputs(&self.motion(config, k as f64 * STEP_S))).collect()
+    }
+}
+
+/// The integration the FMU does in one communication step at one substep.
+#[inline(never)]
+fn substeps(config: &AeroConfig, table: &[StepMotion], passes: usize, mut x: AeroState) -> AeroState {
+    for _ in 0..passes {
+        for sm in table {
+            let mut f = |s: f64, y: &AeroState| config.derivatives(&sm.at(s), y);
+            x = rk4_step(&mut f, 0.0, &x, STEP_S);
+        }
+    }
+    x
+}
+
+/// The states after a few cycles from rest, so that timing starts on the limit cycle.
+fn settled(config: &AeroConfig, table: &[StepMotion]) -> AeroState {
+    substeps(config, table, 2, AeroState::zeros())
+}
+
+/// One timed quantity: samples of ns per operation.
+struct Measurement {
+    name: &'static str,
+    model: &'static str,
+    case: &'static str,
+    per: &'static str,
+    samples: Vec<f64>,
+}
+
+fn median(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+struct Options {
+    repeats: usize,
+    sample: Duration,
+    json: Option<String>,
+    /// true under `cargo test`: one tiny sample of each, to prove the benches run.
+    smoke: bool,
+}
+
+impl Options {
+    fn parse() -> Options {
+        let mut o = Options { repeats: 21, sample: Duration::from_millis(20), json: None, smoke: true };
+        let mut args = std::env::args().skip(1);
+        while let Some(a) = args.next() {
+            let mut value = |what: &str| args.next().unwrap_or_else(|| panic!("{a} needs {what}"));
+            match a.as_str() {
+                // cargo bench passes --bench; cargo test passes nothing.
+                "--bench" => o.smoke = false,
+                "--repeats" => o.repeats = value("a count").parse().expect("--repeats N"),
+                "--sample-ms" => o.sample = Duration::from_millis(value("ms").parse().expect("--sample-ms MS")),
+                "--json" => o.json = Some(value("a path")),
+                _ => {} // cargo's own flags and filters
+            }
+        }
+        if o.smoke {
+            o.repeats = 1;
+            o.sample = Duration::from_micros(1);
+        }
+        o
+    }
+}
+
+/// Times `op(passes)` (which does `passes × per_pass` operations) in samples of about
+/// `opts.sample` each; returns ns per operation of each sample.
+fn time(opts: &Options, per_pass: usize, mut op: impl FnMut(usize)) -> Vec<f64> {
+    // Calibrate: how many passes fill one sample.
+    op(1);
+    let t0 = Instant::now();
+    op(1);
+    let one = t0.elapsed().max(Duration::from_nanos(1));
+    let passes = ((opts.sample.as_secs_f64() / one.as_secs_f64()).ceil() as usize).max(1);
+    (0..opts.repeats)
+        .map(|_| {
+            let t = Instant::now();
+            op(passes);
+            t.elapsed().as_secs_f64() * 1e9 / (passes * per_pass) as f64
+        })
+        .collect()
+}
+
+/// A DynamicStall instance through its safe `Model` interface, initialized for `case`.
+fn model_instance(model_code: i32) -> DynamicStall {
+    let mut m = DynamicStall::new();
+    m.set_integer(idx::MODEL, model_code);
+    m.set_integer(idx::RATES, idx::RATES_INPUTS);
+    m.enter_initialization(0.0, &Environment::default(), &mut NoLog).expect("enter initialization");
+    m.exit_initialization(&mut NoLog).expect("exit initialization");
+    m
+}
+
+const INPUTS: [usize; 8] = [
+    idx::PITCH,
+    idx::PITCH_RATE,
+    idx::PITCH_ACCELERATION,
+    idx::PLUNGE,
+    idx::PLUNGE_VELOCITY,
+    idx::PLUNGE_ACCELERATION,
+    idx::VELOCITY,
+    idx::VELOCITY_RATE,
+];
+
+fn input_values(m: &Motion) -> [f64; 8] {
+    [
+        m.pitch_rad,
+        m.pitch_rate_radps,
+        m.pitch_acc_radps2,
+        m.plunge_m,
+        m.plunge_vel_mps,
+        m.plunge_acc_mps2,
+        m.velocity_mps,
+        m.velocity_rate_mps2,
+    ]
+}
+
+fn main() {
+    let opts = Options::parse();
+    let mut results: Vec<Measurement> = Vec::new();
+    for case in CASES {
+        for (model_name, kind, code) in MODELS {
+            let config = AeroConfig { model: kind, ..AeroConfig::default() };
+            let table = case.table(&config);
+            let motions: Vec<Motion> = table.iter().map(|sm| sm.at(0.0)).collect();
+            let mut push = |name, per, samples| {
+                results.push(Measurement { name, model: model_name, case: case.name, per, samples })
+            };
+
+            // The headline: one RK4 substep = 4 evaluations of the derivatives.
+            let mut x = settled(&config, &table);
+            let samples = time(&opts, TABLE_LEN, |passes| {
+                x = substeps(black_box(&config), black_box(&table), passes, x);
+                black_box(&x);
+            });
+            push("rk4_substep", "substep", samples);
+
+            // Its pieces and the other core calls of a communication step, at states on
+            // the limit cycle (each call independent of the last: throughput, not latency).
+            let states: Vec<AeroState> = {
+                let mut x = settled(&config, &table);
+                table
+                    .iter()
+                    .map(|sm| {
+                        let mut f = |s: f64, y: &AeroState| config.derivatives(&sm.at(s), y);
+                        x = rk4_step(&mut f, 0.0, &x, STEP_S);
+                        x
+                    })
+                    .collect()
+            };
+            let c = &config;
+            push(
+                "derivatives",
+                "call",
+                time(&opts, TABLE_LEN, |passes| {
+                    for _ in 0..passes {
+                        for (m, x) in motions.iter().zip(&states) {
+                            black_box(black_box(c).derivatives(m, x));
+                        }
+                    }
+                }),
+            );
+            push(
+                "loads",
+                "call",
+                time(&opts, TABLE_LEN, |passes| {
+                    for _ in 0..passes {
+                        for (m, x) in motions.iter().zip(&states) {
+                            black_box(black_box(c).loads(m, x));
+                        }
+                    }
+                }),
+            );
+            push(
+                "fastest_rate_per_s",
+                "call",
+                time(&opts, TABLE_LEN, |passes| {
+                    for _ in 0..passes {
+                        for (m, x) in motions.iter().zip(&states) {
+                            black_box(black_box(c).fastest_rate_per_s(m, x));
+                        }
+                    }
+                }),
+            );
+            push(
+                "check_motion",
+                "call",
+                time(&opts, TABLE_LEN, |passes| {
+                    for _ in 0..passes {
+                        for m in &motions {
+                            let _ = black_box(black_box(c).check_motion(m));
+                        }
+                    }
+                }),
+            );
+
+            // The whole model step without the FMI layer: set 8 inputs, do_step, get 3 outputs.
+            let mut inst = model_instance(code);
+            let values: Vec<[f64; 8]> = motions.iter().map(input_values).collect();
+            let mut t = 0.0;
+            let step_all = |passes: usize, inst: &mut DynamicStall, t: &mut f64| {
+                for _ in 0..passes {
+                    for v in &values {
+                        for (&i, &x) in INPUTS.iter().zip(v) {
+                            inst.set_real(i, x);
+                        }
+                        inst.do_step(*t, STEP_S, &mut NoLog).expect("do_step");
+                        *t += STEP_S;
+                        for i in [idx::CL, idx::CM, idx::CD] {
+                            black_box(inst.get_real(i).expect("get_real"));
+                        }
+                    }
+                }
+            };
+            step_all(2, &mut inst, &mut t);
+            push("model_step", "step", time(&opts, TABLE_LEN, |passes| step_all(passes, &mut inst, &mut t)));
+        }
+    }
+
+    println!("{:<20} {:<13} {:<11} {:>11} {:>21}", "benchmark", "model", "case", "median ns", "min–max ns");
+    for r in &results {
+        let (lo, hi) = r.samples.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+        println!(
+            "{:<20} {:<13} {:<11} {:>11.1} {:>10.1}–{:<10.1} per {}",
+            r.name,
+            r.model,
+            r.case,
+            median(&r.samples),
+            lo,
+            hi,
+            r.per
+        );
+    }
+    if opts.smoke {
+        println!("core benchmarks: smoke pass done (run `cargo bench --bench core` to measure)");
+    }
+    if let Some(path) = &opts.json {
+        std::fs::write(path, to_json(&results, &opts)).unwrap_or_else(|e| panic!("writing {path}: {e}"));
+    }
+}
+
+fn to_json(results: &[Measurement], opts: &Options) -> String {
+    let rows: Vec<String> = results
+        .iter()
+        .map(|r| {
+            let samples: Vec<String> = r.samples.iter().map(|x| format!("{x:.3}")).collect();
+            format!(
+                "    {{\"suite\": \"core\", \"name\": \"{}\", \"model\": \"{}\", \"case\": \"{}\", \"unit\": \"ns\", \
+                 \"per\": \"{}\", \"samples\": [{}]}}",
+                r.name,
+                r.model,
+                r.case,
+                r.per,
+                samples.join(", ")
+            )
+        })
+        .collect();
+    format!(
+        "{{\n  \"suite\": \"core\",\n  \"step_s\": {STEP_S},\n  \"sample_ms\": {},\n  \"results\": [\n{}\n  ]\n}}\n",
+        opts.sample.as_millis(),
+        rows.join(",\n")
+    )
+}

@@ -1,0 +1,169 @@
+#!/usr/bin/env python3
+"""The DynamicStall demo: deep dynamic stall of a pitching NACA 0012 through fmpy.
+
+θ = 15 + 10 cos(kτ) deg, τ = Vt/b, k = 0.1, M = 0.3 (V = 99 m/s, b = 0.2 m), for a few
+cycles with model = modified (the default), petot and quasi_steady, each fed the exact
+analytic pitch rates (rates = inputs); and once more with the default rates =
+differentiate, where the FMU derives the rates from the pitch samples alone. Writes
+out/demo.csv (every sample of every run) and out/demo.png (CL, CM, CD against θ over the
+last cycle). Run it through scripts/demo, which builds the FMU and the Python
+environment first.
+"""
+
+import argparse
+import csv
+import math
+import pathlib
+import sys
+
+import numpy as np
+from fmpy import read_model_description, simulate_fmu
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+
+def enumeration_value(model_description, variable_name, item_name):
+    """The integer of an enumeration item, e.g. ('model', 'petot') -> 2."""
+    variable = next(v for v in model_description.modelVariables if v.name == variable_name)
+    return next(int(i.value) for i in variable.declaredType.items if i.name == item_name)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--fmu", default=str(REPO / "target" / "fmu" / "DynamicStall.fmu"))
+    parser.add_argument("--out", default=str(REPO / "out"), help="output folder")
+    parser.add_argument("--velocity", type=float, default=99.0, help="V, m/s (99: M = 0.3)")
+    parser.add_argument("--semichord", type=float, default=0.2, help="b, m")
+    parser.add_argument("--reduced-frequency", type=float, default=0.1, help="k = ωb/V")
+    parser.add_argument("--mean-deg", type=float, default=15.0)
+    parser.add_argument("--amplitude-deg", type=float, default=10.0)
+    parser.add_argument("--cycles", type=int, default=5)
+    parser.add_argument("--steps-per-cycle", type=int, default=200)
+    args = parser.parse_args(argv)
+
+    fmu = args.fmu
+    if not pathlib.Path(fmu).is_file():
+        sys.exit(f"demo: {fmu} not found; build it with scripts/build-fmu")
+    md = read_model_description(fmu)
+
+    V, b, k = args.velocity, args.semichord, args.reduced_frequency
+    omega = k * V / b                      # rad/s: kτ = k·V·t/b
+    period = 2 * math.pi / omega
+    dt = period / args.steps_per_cycle     # communication step
+    stop = args.cycles * period
+    t = np.linspace(0.0, stop, args.cycles * args.steps_per_cycle + 1)
+
+    # The motion and its exact rates, in SI units (rad).
+    mean, amplitude = math.radians(args.mean_deg), math.radians(args.amplitude_deg)
+    theta = mean + amplitude * np.cos(omega * t)
+    theta_rate = -amplitude * omega * np.sin(omega * t)
+    theta_acceleration = -amplitude * omega**2 * np.cos(omega * t)
+
+    # fmpy takes inputs as a structured array: a 'time' column, then one per input.
+    with_rates = np.array(
+        list(zip(t, theta, theta_rate, theta_acceleration, np.full_like(t, V))),
+        dtype=[("time", float), ("pitch", float), ("pitch_rate", float),
+               ("pitch_acceleration", float), ("velocity", float)],
+    )
+    pitch_only = np.array(list(zip(t, theta, np.full_like(t, V))),
+                          dtype=[("time", float), ("pitch", float), ("velocity", float)])
+
+    runs = {  # name: (model, rates, input)
+        "modified": ("modified", "inputs", with_rates),
+        "petot": ("petot", "inputs", with_rates),
+        "quasi_steady": ("quasi_steady", "inputs", with_rates),
+        "modified_differentiate": ("modified", "differentiate", pitch_only),
+    }
+    outputs = ["CL", "CM", "CD", "stalled"]
+    results = {}
+    for name, (model, rates, signals) in runs.items():
+        results[name] = simulate_fmu(
+            fmu,
+            start_time=0.0,
+            stop_time=stop,
+            output_interval=dt,
+            input=signals,
+            start_values={
+                "model": enumeration_value(md, "model", model),
+                "rates": enumeration_value(md, "rates", rates),
+                "semichord": b,
+            },
+            output=outputs,
+        )
+        r = results[name]
+        if len(r) != len(t) or not np.allclose(r["time"], t, rtol=0, atol=1e-9):
+            sys.exit(f"demo: {name}: unexpected time grid from simulate_fmu")
+        for o in ("CL", "CM", "CD"):
+            if not np.all(np.isfinite(r[o])):
+                sys.exit(f"demo: {name}: {o} is not finite")
+
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "demo.csv"
+    with open(csv_path, "w", newline="") as f:
+        writer = csv.writer(f)
+        header = ["time_s", "pitch_deg"]
+        for name in runs:
+            header += [f"{o}_{name}" for o in outputs]
+        writer.writerow(header)
+        for i in range(len(t)):
+            row = [f"{t[i]:.9g}", f"{math.degrees(theta[i]):.9g}"]
+            for name in runs:
+                r = results[name]
+                row += [f"{r['CL'][i]:.9g}", f"{r['CM'][i]:.9g}", f"{r['CD'][i]:.9g}",
+                        str(int(r["stalled"][i]))]
+            writer.writerow(row)
+
+    last = t >= stop - period - 1e-12
+    png_path = out / "demo.png"
+    plot(png_path, np.degrees(theta[last]), {n: results[n][last] for n in runs}, args)
+
+    # rates = differentiate against exact rates: how close, over the last cycle.
+    exact, derived = results["modified"], results["modified_differentiate"]
+    print(f"demo: k = {k}, M = {V / 330.0:.2f}, b = {b} m, {args.cycles} cycles of "
+          f"{period * 1e3:.1f} ms, step {dt * 1e3:.3f} ms")
+    for o in ("CL", "CM", "CD"):
+        diff = np.max(np.abs(derived[o][last] - exact[o][last]))
+        span = np.ptp(exact[o][last])
+        print(f"demo: {o}: rates=differentiate vs exact rates, last cycle: max difference "
+              f"{diff:.3g} ({100 * diff / span:.2f}% of its range {span:.3g})")
+    for name in ("modified", "petot", "quasi_steady"):
+        r = results[name]
+        print(f"demo: {name:>12}: CL max {np.max(r['CL'][last]):.3f}, "
+              f"CM min {np.min(r['CM'][last]):.3f}, CD max {np.max(r['CD'][last]):.3f}")
+    print(csv_path)
+    print(png_path)
+
+
+def plot(path, theta_deg, results, args):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    styles = {
+        "modified": dict(color="C0", lw=2.0, label="modified (Eqs. 16–18, 4–7)"),
+        "petot": dict(color="C1", lw=1.5, label="Petot ONERA EDLin (Eqs. 1–7)"),
+        "quasi_steady": dict(color="C2", lw=1.5, ls="--", label="quasi-steady (Eqs. 22–23)"),
+        "modified_differentiate": dict(color="k", lw=0.8, ls=":",
+                                       label="modified, rates from samples"),
+    }
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), constrained_layout=True)
+    for ax, o, label in zip(axes, ("CL", "CM", "CD"),
+                            ("lift coefficient CL", "moment coefficient CM (quarter chord)",
+                             "drag coefficient CD")):
+        for name, r in results.items():
+            ax.plot(theta_deg, r[o], **styles[name])
+        ax.set_xlabel("pitch θ [deg]")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper left")
+    fig.suptitle(f"DynamicStall FMU: θ = {args.mean_deg:g} + {args.amplitude_deg:g} cos(kτ) deg, "
+                 f"k = {args.reduced_frequency:g}, M = {args.velocity / 330.0:.2f}, "
+                 f"b = {args.semichord:g} m — last of {args.cycles} cycles")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,850 @@
+//! C-ABI benchmark harness: loads the packaged FMU's shared library with `dlopen`, as
+//! a host does, and times fmi2SetReal + fmi2DoStep + fmi2GetReal, instantiate + free,
+//! memory per live instance and the parallel speed-up; medians and min–max, JSON out.
+//!
+//! It shares no code with the library: it sees only the `.so` and `modelDescription.xml`.
+//!
+//! ```text
+//! bench_cabi [--fmu PATH]... [--repeats N] [--sample-ms MS] [--json FILE] [--quick]
+//! bench_cabi --callgrind-steps N [--model M] [--case C] [--fmu PATH]
+//! ```
+//! `--fmu` is a `.fmu` (unzipped under `target/bench/`), an unzipped FMU folder, or a
+//! `.so` (with `--model-description XML`, default `modelDescription/modelDescription.xml`);
+//! default `target/fmu/DynamicStall.fmu`. Several `--fmu` compare builds side by side:
+//! their step samples are interleaved in one run, and the JSON rows carry each one's label.
+//! `--callgrind-steps` runs only the stepping loop (`callgrind_loop`, for
+//! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*callgrind_loop*'`).
+
+use std::ffi::{c_void, CStr, CString};
+use std::os::raw::{c_char, c_int, c_uint};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+// ------------------------------------------------------------------ the FMI 2.0 C types
+
+type Component = *mut c_void;
+type Status = c_int;
+type ValueReference = c_uint;
+const FMI2_OK: Status = 0;
+const FMI2_CO_SIMULATION: c_int = 1;
+
+/// fmi2CallbackLogger is variadic; ours reads only the fixed arguments (see `logger`).
+type LoggerFn = unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char, ...);
+
+#[repr(C)]
+struct CallbackFunctions {
+    logger: Option<LoggerFn>,
+    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    step_finished: Option<unsafe extern "C" fn(*mut c_void, Status)>,
+    component_environment: *mut c_void,
+}
+
+/// Prints what the FMU logs (the benchmark enables no debug logging: only warnings
+/// and errors arrive). Declared without the variadic tail: on the C ABI a
+/// non-variadic callee receives the fixed arguments unchanged; the FMU escapes '%'.
+unsafe extern "C" fn logger(_env: *mut c_void, name: *const c_char, status: Status, category: *const c_char, message: *const c_char) {
+    let text = |p: *const c_char| if p.is_null() { "".into() } else { CStr::from_ptr(p).to_string_lossy() };
+    eprintln!("bench_cabi: FMU {} [{}] status {status}: {}", text(name), text(category), text(message));
+}
+
+unsafe extern "C" fn allocate(n: usize, size: usize) -> *mut c_void {
+    libc::calloc(n, size)
+}
+
+unsafe extern "C" fn free(p: *mut c_void) {
+    libc::free(p)
+}
+
+static CALLBACKS: SyncCallbacks = SyncCallbacks(CallbackFunctions {
+    // SAFETY: the same fixed arguments; no variadic argument is read (see `logger`).
+    logger: Some(unsafe {
+        std::mem::transmute::<
+            unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char),
+            LoggerFn,
+        >(logger)
+    }),
+    allocate_memory: Some(allocate),
+    free_memory: Some(free),
+    step_finished: None,
+    component_environment: std::ptr::null_mut(),
+});
+
+struct SyncCallbacks(CallbackFunctions);
+// SAFETY: read-only after construction; the environment pointer is null.
+unsafe impl Sync for SyncCallbacks {}
+
+/// The exported functions the benchmark calls.
+#[derive(Clone, Copy)]
+struct Api {
+    instantiate: unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int) -> Component,
+    free_instance: unsafe extern "C" fn(Component),
+    setup_experiment: unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
+    enter_initialization_mode: unsafe extern "C" fn(Component) -> Status,
+    exit_initialization_mode: unsafe extern "C" fn(Component) -> Status,
+    terminate: unsafe extern "C" fn(Component) -> Status,
+    set_real: unsafe extern "C" fn(Component, *const ValueReference, usize, *const f64) -> Status,
+    get_real: unsafe extern "C" fn(Component, *const ValueReference, usize, *mut f64) -> Status,
+    set_integer: unsafe extern "C" fn(Component, *const ValueReference, usize, *const c_int) -> Status,
+    get_integer: unsafe extern "C" fn(Component, *const ValueReference, usize, *mut c_int) -> Status,
+    do_step: unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
+}
+
+/// One loaded FMU binary with what the model description says about it.
+struct Fmu {
+    label: String,
+    api: Api,
+    guid: CString,
+    resource_uri: Option<CString>,
+    vr: Vrs,
+}
+
+/// The value references the benchmark uses, looked up by name in the model description.
+#[derive(Clone, Copy)]
+struct Vrs {
+    inputs: [ValueReference; 8],
+    sampled_inputs: [ValueReference; 3],
+    outputs: [ValueReference; 3],
+    model: ValueReference,
+    rates: ValueReference,
+    substeps: ValueReference,
+}
+
+fn fail(msg: impl std::fmt::Display) -> ! {
+    eprintln!("bench_cabi: {msg}");
+    std::process::exit(1)
+}
+
+/// The value of attribute `name` in the start tag `tag` (the text after `<Tag`).
+fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let start = tag.find(&key)? + key.len();
+    let len = tag[start..].find('"')?;
+    Some(&tag[start..start + len])
+}
+
+/// The start tags `<element ...>` of a document.
+fn start_tags<'a>(xml: &'a str, element: &str) -> Vec<&'a str> {
+    let open = format!("<{element}");
+    let mut tags = Vec::new();
+    let mut rest = xml;
+    while let Some(i) = rest.find(&open) {
+        let after = &rest[i + open.len()..];
+        if after.starts_with(|c: char| c.is_whitespace() || c == '>') {
+            let end = after.find('>').unwrap_or(after.len());
+            tags.push(&after[..end]);
+        }
+        rest = after;
+    }
+    tags
+}
+
+/// GUID, CoSimulation model identifier and the value reference of each named variable.
+fn read_model_description(xml: &str) -> Result<(String, String, Vec<(String, ValueReference)>), String> {
+    let root = start_tags(xml, "fmiModelDescription").into_iter().next().ok_or("no <fmiModelDescription>")?;
+    let guid = attribute(root, "guid").ok_or("no guid attribute")?.to_string();
+    let cs = start_tags(xml, "CoSimulation").into_iter().next().ok_or("no <CoSimulation>")?;
+    let id = attribute(cs, "modelIdentifier").ok_or("no modelIdentifier")?.to_string();
+    let mut vars = Vec::new();
+    for tag in start_tags(xml, "ScalarVariable") {
+        let name = attribute(tag, "name").ok_or("a ScalarVariable without name")?;
+        let vr = attribute(tag, "valueReference")
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| format!("variable {name} has no valid valueReference"))?;
+        vars.push((name.to_string(), vr));
+    }
+    Ok((guid, id, vars))
+}
+
+/// Unzips `fmu` under `target/bench/<stem>/` (fresh each run) and returns the folder.
+fn unzip(fmu: &Path) -> PathBuf {
+    let stem = fmu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "fmu".into());
+    let dir = PathBuf::from("target/bench").join(format!("{stem}-unzipped"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let file = std::fs::File::open(fmu).unwrap_or_else(|e| fail(format!("{}: {e} (build it with scripts/build-fmu)", fmu.display())));
+    let mut archive = zip::ZipArchive::new(file).unwrap_or_else(|e| fail(format!("{}: not a zip archive: {e}", fmu.display())));
+    archive.extract(&dir).unwrap_or_else(|e| fail(format!("unzipping {}: {e}", fmu.display())));
+    dir
+}
+
+fn dlsym<T: Copy>(lib: *mut c_void, name: &str, path: &Path) -> T {
+    let c = CString::new(name).unwrap();
+    // SAFETY: lib is a handle from dlopen; the symbol is looked up by its C name.
+    let p = unsafe { libc::dlsym(lib, c.as_ptr()) };
+    if p.is_null() {
+        fail(format!("{}: no symbol {name}", path.display()));
+    }
+    assert_eq!(std::mem::size_of::<T>(), std::mem::size_of::<*mut c_void>());
+    // SAFETY: T is the function pointer type of the FMI 2.0 function of that name.
+    unsafe { std::mem::transmute_copy(&p) }
+}
+
+fn load(path: &Path, model_description: Option<&Path>, label: String) -> Fmu {
+    let (so, xml_path, resources) = if path.extension().is_some_and(|e| e == "so") {
+        let xml = model_description.map(Path::to_path_buf).unwrap_or_else(|| "modelDescription/modelDescription.xml".into());
+        (Some(path.to_path_buf()), xml, None)
+    } else {
+        let dir = if path.is_dir() { path.to_path_buf() } else { unzip(path) };
+        (None, dir.join("modelDescription.xml"), Some(dir.join("resources")))
+    };
+    let xml = std::fs::read_to_string(&xml_path).unwrap_or_else(|e| fail(format!("{}: {e}", xml_path.display())));
+    let (guid, id, vars) = read_model_description(&xml).unwrap_or_else(|e| fail(format!("{}: {e}", xml_path.display())));
+    let so = so.unwrap_or_else(|| xml_path.parent().unwrap().join("binaries/linux64").join(format!("{id}.so")));
+    let so = std::fs::canonicalize(&so).unwrap_or_else(|e| fail(format!("{}: {e}", so.display())));
+    let vr = |name: &str| {
+        vars.iter().find(|(n, _)| n == name).map(|&(_, v)| v).unwrap_or_else(|| fail(format!("no variable {name} in {}", xml_path.display())))
+    };
+    let inputs = ["pitch", "pitch_rate", "pitch_acceleration", "plunge", "plunge_velocity", "plunge_acceleration", "velocity", "velocity_rate"];
+    let vrs = Vrs {
+        inputs: inputs.map(vr),
+        sampled_inputs: ["pitch", "plunge", "velocity"].map(vr),
+        outputs: ["CL", "CM", "CD"].map(vr),
+        model: vr("model"),
+        rates: vr("rates"),
+        substeps: vr("substeps"),
+    };
+    let cpath = CString::new(so.as_os_str().as_encoded_bytes()).unwrap();
+    // SAFETY: dlopen of a path; RTLD_LOCAL keeps two builds' symbols apart.
+    let lib = unsafe { libc::dlopen(cpath.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
+    if lib.is_null() {
+        // SAFETY: dlerror returns a message after a failed dlopen.
+        let err = unsafe { CStr::from_ptr(libc::dlerror()) }.to_string_lossy().into_owned();
+        fail(format!("dlopen {}: {err}", so.display()));
+    }
+    let api = Api {
+        instantiate: dlsym(lib, "fmi2Instantiate", &so),
+        free_instance: dlsym(lib, "fmi2FreeInstance", &so),
+        setup_experiment: dlsym(lib, "fmi2SetupExperiment", &so),
+        enter_initialization_mode: dlsym(lib, "fmi2EnterInitializationMode", &so),
+        exit_initialization_mode: dlsym(lib, "fmi2ExitInitializationMode", &so),
+        terminate: dlsym(lib, "fmi2Terminate", &so),
+        set_real: dlsym(lib, "fmi2SetReal", &so),
+        get_real: dlsym(lib, "fmi2GetReal", &so),
+        set_integer: dlsym(lib, "fmi2SetInteger", &so),
+        get_integer: dlsym(lib, "fmi2GetInteger", &so),
+        do_step: dlsym(lib, "fmi2DoStep", &so),
+    };
+    let resource_uri = resources.filter(|r| r.is_dir()).and_then(|r| std::fs::canonicalize(r).ok()).map(|r| {
+        CString::new(format!("file://{}", r.display())).unwrap()
+    });
+    eprintln!("bench_cabi: {label}: {}", so.display());
+    Fmu { label, api, guid: CString::new(guid).unwrap(), resource_uri, vr: vrs }
+}
+
+// ------------------------------------------------------------------ the cases
+
+/// Communication step (s): the FMU's default `max_step`, so one RK4 substep per step.
+const STEP_S: f64 = 0.00314;
+/// Precomputed communication steps, replayed cyclically (about 25 cycles).
+const TABLE_LEN: usize = 1024;
+/// Speed of sound and semichord of the model description's defaults.
+const SPEED_OF_SOUND_MPS: f64 = 330.0;
+const SEMICHORD_M: f64 = 0.2;
+
+/// A pitch oscillation θ0 ± Δθ about the quarter chord at reduced frequency k, Mach M.
+#[derive(Clone, Copy)]
+struct Case {
+    name: &'static str,
+    mean_deg: f64,
+    amplitude_deg: f64,
+    reduced_frequency: f64,
+    mach: f64,
+}
+
+const CASES: [Case; 2] = [
+    Case { name: "attached", mean_deg: 5.0, amplitude_deg: 2.0, reduced_frequency: 0.1, mach: 0.3 },
+    Case { name: "deep_stall", mean_deg: 15.0, amplitude_deg: 10.0, reduced_frequency: 0.1, mach: 0.3 },
+];
+
+/// Model names and `model` enumeration values of the model description.
+const MODELS: [(&str, c_int); 3] = [("quasi_steady", 1), ("petot", 2), ("modified", 3)];
+const RATES_INPUTS: c_int = 1;
+const RATES_DIFFERENTIATE: c_int = 2;
+
+impl Case {
+    /// The 8 inputs (pitch, its rates, plunge and its rates, velocity, its rate) at `t`,
+    /// `phase` radians into the cycle.
+    fn inputs(&self, t: f64, phase: f64) -> [f64; 8] {
+        let v = self.mach * SPEED_OF_SOUND_MPS;
+        let omega = self.reduced_frequency * v / SEMICHORD_M;
+        let (amp, mean) = (self.amplitude_deg.to_radians(), self.mean_deg.to_radians());
+        let (s, c) = (omega * t + phase).sin_cos();
+        [mean + amp * s, amp * omega * c, -amp * omega * omega * s, 0.0, 0.0, 0.0, v, 0.0]
+    }
+
+    fn table(&self, phase: f64) -> Vec<[f64; 8]> {
+        (0..TABLE_LEN).map(|k| self.inputs(k as f64 * STEP_S, phase)).collect()
+    }
+}
+
+fn case_named(name: &str) -> Case {
+    *CASES.iter().find(|c| c.name == name).unwrap_or_else(|| fail(format!("unknown case {name} (attached, deep_stall)")))
+}
+
+fn model_code(name: &str) -> c_int {
+    MODELS.iter().find(|m| m.0 == name).map(|m| m.1).unwrap_or_else(|| fail(format!("unknown model {name}")))
+}
+
+// ------------------------------------------------------------------ one instance
+
+/// An instance in StepComplete, stepping through one case.
+struct Instance<'a> {
+    fmu: &'a Fmu,
+    c: Component,
+    time: f64,
+    rates: c_int,
+}
+
+// SAFETY: FMI 2.0 allows an instance to be used from any thread, one thread at a time;
+// each `Instance` is owned by one thread at a time.
+unsafe impl Send for Instance<'_> {}
+
+impl<'a> Instance<'a> {
+    fn instantiate(fmu: &'a Fmu, name: &CStr) -> Component {
+        let uri = fmu.resource_uri.as_ref().map_or(std::ptr::null(), |u| u.as_ptr());
+        // SAFETY: valid C strings and callbacks that outlive the instance.
+        let c = unsafe { (fmu.api.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, fmu.guid.as_ptr(), uri, &CALLBACKS.0, 0, 0) };
+        if c.is_null() {
+            fail(format!("{}: fmi2Instantiate returned NULL", fmu.label));
+        }
+        c
+    }
+
+    fn new(fmu: &'a Fmu, model: c_int, rates: c_int) -> Self {
+        let c = Self::instantiate(fmu, c"bench");
+        let api = &fmu.api;
+        let check = |what: &str, st: Status| {
+            if st != FMI2_OK {
+                fail(format!("{}: {what} returned status {st}", fmu.label));
+            }
+        };
+        // SAFETY: c is a live instance; the arrays have the lengths passed.
+        unsafe {
+            check("fmi2SetInteger", (api.set_integer)(c, [fmu.vr.model, fmu.vr.rates].as_ptr(), 2, [model, rates].as_ptr()));
+            check("fmi2SetupExperiment", (api.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0));
+            check("fmi2EnterInitializationMode", (api.enter_initialization_mode)(c));
+            check("fmi2ExitInitializationMode", (api.exit_initialization_mode)(c));
+        }
+        Instance { fmu, c, time: 0.0, rates }
+    }
+
+    /// The number of substeps the last fmi2DoStep took.
+    fn substeps(&self) -> c_int {
+        let mut n = 0;
+        // SAFETY: live instance, one value.
+        let st = unsafe { (self.fmu.api.get_integer)(self.c, &self.fmu.vr.substeps, 1, &mut n) };
+        if st != FMI2_OK {
+            fail(format!("{}: fmi2GetInteger(substeps) returned {st}", self.fmu.label));
+        }
+        n
+    }
+}
+
+impl Drop for Instance<'_> {
+    fn drop(&mut self) {
+        // SAFETY: c is live and freed once.
+        unsafe {
+            (self.fmu.api.terminate)(self.c);
+            (self.fmu.api.free_instance)(self.c);
+        }
+    }
+}
+
+/// What a host does each communication step: set the inputs, step, get CL, CM, CD.
+/// `passes` times over `table`. Kept out of line: callgrind collects inside it.
+#[inline(never)]
+fn cabi_loop(inst: &mut Instance, table: &[[f64; 8]], passes: usize) -> [f64; 3] {
+    let api = inst.fmu.api;
+    let vr = &inst.fmu.vr;
+    let (set_vrs, n_set): (&[ValueReference], usize) =
+        if inst.rates == RATES_INPUTS { (&vr.inputs, 8) } else { (&vr.sampled_inputs, 3) };
+    let mut out = [0.0; 3];
+    let mut status = FMI2_OK;
+    for _ in 0..passes {
+        for values in table {
+            // rates=differentiate sets pitch, plunge, velocity: entries 0, 3, 6.
+            let sampled = [values[0], values[3], values[6]];
+            let v = if n_set == 8 { values.as_ptr() } else { sampled.as_ptr() };
+            // SAFETY: live instance; arrays of the lengths passed.
+            unsafe {
+                status |= (api.set_real)(inst.c, set_vrs.as_ptr(), n_set, v);
+                status |= (api.do_step)(inst.c, inst.time, STEP_S, 1);
+                status |= (api.get_real)(inst.c, vr.outputs.as_ptr(), 3, out.as_mut_ptr());
+            }
+            inst.time += STEP_S;
+        }
+    }
+    if status != FMI2_OK {
+        fail(format!("{}: a call in the step loop returned status {status} (see the FMU's message above)", inst.fmu.label));
+    }
+    std::hint::black_box(out)
+}
+
+/// The loop callgrind counts (`--toggle-collect='*callgrind_loop*'`): the warm-up
+/// before it goes through `cabi_loop` directly and is not counted.
+#[inline(never)]
+fn callgrind_loop(inst: &mut Instance, table: &[[f64; 8]], passes: usize) -> [f64; 3] {
+    cabi_loop(inst, table, passes)
+}
+
+// ------------------------------------------------------------------ measurement
+
+struct Options {
+    fmus: Vec<PathBuf>,
+    model_description: Option<PathBuf>,
+    repeats: usize,
+    sample: Duration,
+    json: Option<PathBuf>,
+    callgrind_steps: Option<usize>,
+    model: String,
+    case: String,
+    rates: c_int,
+    instances: usize,
+    parallel_instances: usize,
+    parallel_steps: usize,
+}
+
+fn parse_options() -> Options {
+    let mut o = Options {
+        fmus: Vec::new(),
+        model_description: None,
+        repeats: 21,
+        sample: Duration::from_millis(20),
+        json: None,
+        callgrind_steps: None,
+        model: "modified".into(),
+        case: "deep_stall".into(),
+        rates: RATES_INPUTS,
+        instances: 10_000,
+        parallel_instances: 1_000,
+        parallel_steps: 200,
+    };
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = || args.next().unwrap_or_else(|| fail(format!("{a} needs a value")));
+        match a.as_str() {
+            "--fmu" => o.fmus.push(value().into()),
+            "--model-description" => o.model_description = Some(value().into()),
+            "--repeats" => o.repeats = value().parse().unwrap_or_else(|_| fail("--repeats N")),
+            "--sample-ms" => o.sample = Duration::from_millis(value().parse().unwrap_or_else(|_| fail("--sample-ms MS"))),
+            "--json" => o.json = Some(value().into()),
+            "--callgrind-steps" => o.callgrind_steps = Some(value().parse().unwrap_or_else(|_| fail("--callgrind-steps N"))),
+            "--model" => o.model = value(),
+            "--case" => o.case = value(),
+            "--rates" => {
+                o.rates = match value().as_str() {
+                    "inputs" => RATES_INPUTS,
+                    "differentiate" => RATES_DIFFERENTIATE,
+                    r => fail(format!("--rates {r}: inputs or differentiate")),
+                }
+            }
+            "--quick" => {
+                o.repeats = 3;
+                o.sample = Duration::from_millis(5);
+                o.instances = 1_000;
+                o.parallel_steps = 20;
+            }
+            "-h" | "--help" => {
+                println!("see the doc comment of src/bin/bench_cabi.rs");
+                std::process::exit(0)
+            }
+            _ => fail(format!("unknown argument {a}")),
+        }
+    }
+    if o.fmus.is_empty() {
+        o.fmus.push("target/fmu/DynamicStall.fmu".into());
+    }
+    o
+}
+
+/// One row of results: samples of `unit` per `per`.
+struct Row {
+    name: String,
+    model: String,
+    case: String,
+    fmu: String,
+    unit: &'static str,
+    per: &'static str,
+    samples: Vec<f64>,
+    note: String,
+}
+
+fn median(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// How many passes of `op` fill one sample.
+fn calibrate(sample: Duration, mut op: impl FnMut(usize)) -> usize {
+    op(1);
+    let t = Instant::now();
+    op(1);
+    let one = t.elapsed().as_secs_f64().max(1e-9);
+    ((sample.as_secs_f64() / one).ceil() as usize).max(1)
+}
+
+/// ns per communication step of each model and case, every FMU's samples interleaved.
+fn bench_steps(o: &Options, fmus: &[Fmu], rows: &mut Vec<Row>) {
+    let mut variants: Vec<(&str, Case, c_int)> = Vec::new();
+    for case in CASES {
+        for (model, _) in MODELS {
+            variants.push((model, case, RATES_INPUTS));
+        }
+    }
+    variants.push(("modified", case_named("deep_stall"), RATES_DIFFERENTIATE));
+    for (model, case, rates) in variants {
+        let table = case.table(0.0);
+        let mut insts: Vec<Instance> = fmus.iter().map(|f| Instance::new(f, model_code(model), rates)).collect();
+        // Onto the limit cycle; check the substeps (one per step is the benchmark's premise).
+        let mut substeps = Vec::new();
+        for inst in insts.iter_mut() {
+            cabi_loop(inst, &table, 2);
+            let mut n = 0;
+            for values in table.iter().take(64) {
+                cabi_loop(inst, std::slice::from_ref(values), 1);
+                n = n.max(inst.substeps());
+            }
+            substeps.push(n);
+        }
+        let passes: Vec<usize> =
+            insts.iter_mut().map(|inst| calibrate(o.sample, |p| {
+                cabi_loop(inst, &table, p);
+            })).collect();
+        let mut samples = vec![Vec::new(); insts.len()];
+        for _ in 0..o.repeats {
+            for (k, inst) in insts.iter_mut().enumerate() {
+                let t = Instant::now();
+                cabi_loop(inst, &table, passes[k]);
+                samples[k].push(t.elapsed().as_secs_f64() * 1e9 / (passes[k] * TABLE_LEN) as f64);
+            }
+        }
+        for (k, s) in samples.into_iter().enumerate() {
+            let name = if rates == RATES_INPUTS { "cabi_step" } else { "cabi_step_differentiate" };
+            let inputs = if rates == RATES_INPUTS { 8 } else { 3 };
+            rows.push(Row {
+                name: name.into(),
+                model: model.into(),
+                case: case.name.into(),
+                fmu: fmus[k].label.clone(),
+                unit: "ns",
+                per: "step",
+                samples: s,
+                note: format!("fmi2SetReal({inputs}) + fmi2DoStep + fmi2GetReal(3); substeps per step: {}", substeps[k]),
+            });
+        }
+    }
+}
+
+/// ns per fmi2Instantiate + fmi2FreeInstance, and with initialization in between.
+fn bench_lifecycle(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
+    let pairs = |n: usize| {
+        for _ in 0..n {
+            let c = Instance::instantiate(fmu, c"bench");
+            // SAFETY: c is live and freed once.
+            unsafe { (fmu.api.free_instance)(c) };
+        }
+    };
+    let passes = calibrate(o.sample, pairs);
+    let samples = (0..o.repeats)
+        .map(|_| {
+            let t = Instant::now();
+            pairs(passes);
+            t.elapsed().as_secs_f64() * 1e9 / passes as f64
+        })
+        .collect();
+    rows.push(Row {
+        name: "instantiate_free".into(),
+        model: "modified".into(),
+        case: "-".into(),
+        fmu: fmu.label.clone(),
+        unit: "ns",
+        per: "instance",
+        samples,
+        note: "fmi2Instantiate + fmi2FreeInstance".into(),
+    });
+    let full = |n: usize| {
+        for _ in 0..n {
+            drop(Instance::new(fmu, 3, RATES_INPUTS));
+        }
+    };
+    let passes = calibrate(o.sample, full);
+    let samples = (0..o.repeats)
+        .map(|_| {
+            let t = Instant::now();
+            full(passes);
+            t.elapsed().as_secs_f64() * 1e9 / passes as f64
+        })
+        .collect();
+    rows.push(Row {
+        name: "instantiate_init_free".into(),
+        model: "modified".into(),
+        case: "-".into(),
+        fmu: fmu.label.clone(),
+        unit: "ns",
+        per: "instance",
+        samples,
+        note: "fmi2Instantiate, SetInteger(2), SetupExperiment, Enter/ExitInitializationMode, Terminate, FreeInstance".into(),
+    });
+}
+
+/// Bytes the process's malloc has handed out and not taken back (the FMU's Rust
+/// allocator is the system malloc, so this counts the FMU's heap, which a counting
+/// allocator in this harness would not see).
+fn heap_in_use() -> f64 {
+    // SAFETY: glibc's mallinfo2 has no preconditions.
+    let m = unsafe { libc::mallinfo2() };
+    (m.uordblks + m.hblkhd) as f64
+}
+
+/// Resident set size from /proc/self/statm (bytes).
+fn resident() -> f64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
+    let pages: f64 = statm.split_whitespace().nth(1).and_then(|p| p.parse().ok()).unwrap_or(f64::NAN);
+    // SAFETY: sysconf has no preconditions.
+    pages * unsafe { libc::sysconf(libc::_SC_PAGESIZE) } as f64
+}
+
+/// Memory per live instance with `o.instances` alive: heap (mallinfo2) right after
+/// instantiation and after initialization and one step; RSS on the first round only
+/// (later rounds reuse the pages the first one freed).
+fn bench_memory(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
+    let n = o.instances;
+    let rounds = 5.min(o.repeats.max(1));
+    let (mut heap_new, mut heap_stepped, mut rss_new) = (Vec::new(), Vec::new(), Vec::new());
+    let inputs = case_named("deep_stall").inputs(0.0, 0.0);
+    for round in 0..rounds {
+        let mut all: Vec<Component> = Vec::with_capacity(n);
+        let (h_vec, r_vec) = (heap_in_use(), resident());
+        for _ in 0..n {
+            all.push(Instance::instantiate(fmu, c"bench"));
+        }
+        heap_new.push((heap_in_use() - h_vec) / n as f64);
+        if round == 0 {
+            rss_new.push((resident() - r_vec) / n as f64);
+        }
+        for &c in &all {
+            // SAFETY: live instances; arrays of the lengths passed.
+            unsafe {
+                let api = &fmu.api;
+                (api.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0);
+                (api.enter_initialization_mode)(c);
+                (api.exit_initialization_mode)(c);
+                (api.set_real)(c, fmu.vr.inputs.as_ptr(), 8, inputs.as_ptr());
+                if (api.do_step)(c, 0.0, STEP_S, 1) != FMI2_OK {
+                    fail("fmi2DoStep failed in the memory benchmark");
+                }
+            }
+        }
+        heap_stepped.push((heap_in_use() - h_vec) / n as f64);
+        for c in all {
+            // SAFETY: live, freed once.
+            unsafe { (fmu.api.free_instance)(c) };
+        }
+    }
+    let row = |name: &str, samples: Vec<f64>, note: String| Row {
+        name: name.into(),
+        model: "modified".into(),
+        case: "-".into(),
+        fmu: fmu.label.clone(),
+        unit: "bytes",
+        per: "instance",
+        samples,
+        note,
+    };
+    rows.push(row("heap_per_instance", heap_new, format!("mallinfo2, {n} instances alive, after fmi2Instantiate")));
+    rows.push(row(
+        "heap_per_instance_stepped",
+        heap_stepped,
+        format!("mallinfo2, {n} instances alive, after initialization and one fmi2DoStep"),
+    ));
+    rows.push(row("rss_per_instance", rss_new, format!("/proc/self/statm, {n} instances alive, first round")));
+}
+
+/// 1,000 instances (modified, deep stall, phases spread over the cycle) stepped on one
+/// thread, then on one thread per core (instances split among them): time per
+/// instance-step and the speed-up; the results must be bit-identical.
+fn bench_parallel(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
+    let n = o.parallel_instances;
+    let threads = std::thread::available_parallelism().map(|p| p.get()).unwrap_or(1);
+    let case = case_named("deep_stall");
+    let tables: Vec<Vec<[f64; 8]>> = (0..n)
+        .map(|i| (0..o.parallel_steps).map(|k| case.inputs(k as f64 * STEP_S, i as f64 * 0.001)).collect())
+        .collect();
+    let run = |insts: &mut [Instance], tables: &[Vec<[f64; 8]>]| -> Vec<[f64; 3]> {
+        let mut last = vec![[0.0; 3]; insts.len()];
+        for k in 0..o.parallel_steps {
+            for ((inst, table), out) in insts.iter_mut().zip(tables).zip(last.iter_mut()) {
+                *out = cabi_loop(inst, &table[k..k + 1], 1);
+            }
+        }
+        last
+    };
+    let (mut seq, mut par) = (Vec::new(), Vec::new());
+    let repeats = o.repeats.clamp(1, 7);
+    for _ in 0..repeats {
+        let mut insts: Vec<Instance> = (0..n).map(|_| Instance::new(fmu, 3, RATES_INPUTS)).collect();
+        let t = Instant::now();
+        let a = run(&mut insts, &tables);
+        seq.push(t.elapsed().as_secs_f64() * 1e9 / (n * o.parallel_steps) as f64);
+        drop(insts);
+
+        let mut insts: Vec<Instance> = (0..n).map(|_| Instance::new(fmu, 3, RATES_INPUTS)).collect();
+        let chunk = n.div_ceil(threads);
+        let t = Instant::now();
+        let b: Vec<[f64; 3]> = std::thread::scope(|s| {
+            let handles: Vec<_> = insts
+                .chunks_mut(chunk)
+                .zip(tables.chunks(chunk))
+                .map(|(insts, tables)| s.spawn(|| run(insts, tables)))
+                .collect();
+            handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        });
+        par.push(t.elapsed().as_secs_f64() * 1e9 / (n * o.parallel_steps) as f64);
+        let same = a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits());
+        if !same {
+            fail("parallel results differ from sequential ones");
+        }
+    }
+    let speedup: Vec<f64> = seq.iter().zip(&par).map(|(s, p)| s / p).collect();
+    let row = |name: &str, unit: &'static str, per: &'static str, samples: Vec<f64>, note: String| Row {
+        name: name.into(),
+        model: "modified".into(),
+        case: "deep_stall".into(),
+        fmu: fmu.label.clone(),
+        unit,
+        per,
+        samples,
+        note,
+    };
+    let what = format!("{n} instances × {} steps", o.parallel_steps);
+    rows.push(row("parallel_sequential", "ns", "instance-step", seq, format!("{what}, 1 thread")));
+    rows.push(row("parallel_threads", "ns", "instance-step", par, format!("{what}, {threads} threads")));
+    rows.push(row("parallel_speedup", "x", "run", speedup, format!("{threads} threads vs 1; results bit-identical")));
+}
+
+fn json_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for ch in s.chars() {
+        match ch {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => out.push_str(&format!("\\u{:04x}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+fn write_json(path: &Path, rows: &[Row], o: &Options) {
+    let body: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            let samples: Vec<String> = r.samples.iter().map(|x| format!("{x:.3}")).collect();
+            format!(
+                "    {{\"suite\": \"cabi\", \"name\": {}, \"model\": {}, \"case\": {}, \"fmu\": {}, \"unit\": {}, \"per\": {}, \
+                 \"note\": {}, \"samples\": [{}]}}",
+                json_string(&r.name),
+                json_string(&r.model),
+                json_string(&r.case),
+                json_string(&r.fmu),
+                json_string(r.unit),
+                json_string(r.per),
+                json_string(&r.note),
+                samples.join(", ")
+            )
+        })
+        .collect();
+    let text = format!(
+        "{{\n  \"suite\": \"cabi\",\n  \"step_s\": {STEP_S},\n  \"sample_ms\": {},\n  \"results\": [\n{}\n  ]\n}}\n",
+        o.sample.as_millis(),
+        body.join(",\n")
+    );
+    std::fs::write(path, text).unwrap_or_else(|e| fail(format!("writing {}: {e}", path.display())));
+}
+
+fn main() {
+    let o = parse_options();
+    let labels: Vec<String> = if o.fmus.len() == 1 {
+        vec!["fmu".into()]
+    } else {
+        o.fmus.iter().enumerate().map(|(i, p)| format!("{i}:{}", p.display())).collect()
+    };
+    let fmus: Vec<Fmu> =
+        o.fmus.iter().zip(labels).map(|(p, l)| load(p, o.model_description.as_deref(), l)).collect();
+
+    if let Some(steps) = o.callgrind_steps {
+        let table = case_named(&o.case).table(0.0);
+        for fmu in &fmus {
+            let mut inst = Instance::new(fmu, model_code(&o.model), o.rates);
+            cabi_loop(&mut inst, &table, 2); // onto the limit cycle, outside the collection
+            let passes = steps.div_ceil(TABLE_LEN);
+            let out = callgrind_loop(&mut inst, &table, passes);
+            println!("{}: {} steps of {} {}: CL CM CD = {out:?}", fmu.label, passes * TABLE_LEN, o.model, o.case);
+        }
+        return;
+    }
+
+    let mut rows = Vec::new();
+    bench_steps(&o, &fmus, &mut rows);
+    bench_lifecycle(&o, &fmus[0], &mut rows);
+    bench_memory(&o, &fmus[0], &mut rows);
+    bench_parallel(&o, &fmus[0], &mut rows);
+
+    println!("{:<26} {:<13} {:<11} {:>11} {:>23}  {}", "benchmark", "model", "case", "median", "min–max", "unit");
+    for r in &rows {
+        let (lo, hi) = r.samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        let fmu = if fmus.len() > 1 { format!(" [{}]", r.fmu) } else { String::new() };
+        println!(
+            "{:<26} {:<13} {:<11} {:>11.1} {:>11.1}–{:<11.1} {}/{}{fmu}",
+            r.name,
+            r.model,
+            r.case,
+            median(&r.samples),
+            lo,
+            hi,
+            r.unit,
+            r.per
+        );
+    }
+    if let Some(path) = &o.json {
+        write_json(path, &rows, &o);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Truth: the model description of this repository, as the packager copies it.
+    #[test]
+    fn reads_the_repository_model_description() {
+        let xml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/modelDescription.xml")).unwrap();
+        let (guid, id, vars) = read_model_description(&xml).unwrap();
+        assert!(guid.starts_with('{') && guid.ends_with('}'), "{guid}");
+        assert_eq!(id, "DynamicStall");
+        let vr = |n: &str| vars.iter().find(|v| v.0 == n).map(|v| v.1);
+        assert_eq!(vr("pitch"), Some(1));
+        assert_eq!(vr("CL"), Some(10));
+        assert_eq!(vr("substeps"), Some(300));
+    }
+
+    /// Truth: hand-written tags; an element whose name only starts the same is not matched.
+    #[test]
+    fn start_tags_and_attributes() {
+        let xml = r#"<a><ScalarVariableX name="no"/><ScalarVariable name="x" valueReference="7"><Real/></ScalarVariable></a>"#;
+        let tags = start_tags(xml, "ScalarVariable");
+        assert_eq!(tags.len(), 1);
+        assert_eq!(attribute(tags[0], "name"), Some("x"));
+        assert_eq!(attribute(tags[0], "valueReference"), Some("7"));
+        assert_eq!(attribute(tags[0], "causality"), None);
+    }
+}

@@ -1,0 +1,172 @@
+//! No heap allocation in the per-step calls: a counting global allocator (this test
+//! binary only) counts every allocation the calling thread makes inside fmi2SetReal,
+//! fmi2DoStep and fmi2GetReal over thousands of steps of each model, both rate modes.
+//!
+//! Truth: zero — a host calls these millions of times (one instance per blade section),
+//! and an FMU that allocates there costs the host a lock and a cache miss per call.
+
+mod common;
+
+use common::*;
+use dynamic_stall::fmi2::exports::{fmi2DoStep, fmi2GetReal, fmi2SetReal};
+use dynamic_stall::fmi2::types::fmi2Status::{self, fmi2OK};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// Counts the allocations (alloc, alloc_zeroed, realloc) of the thread that switched
+/// counting on; other threads (the test harness runs tests in parallel) are not counted.
+struct CountingAllocator;
+
+thread_local! {
+    // const-initialized, no destructor: reading these never allocates.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn note_allocation() {
+    let _ = COUNTING.try_with(|on| {
+        if on.get() {
+            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+        }
+    });
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        System.alloc(layout)
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        System.alloc_zeroed(layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_allocation();
+        System.realloc(ptr, layout, new_size)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// Runs `f` and returns its result with the number of allocations this thread made in it.
+fn counted<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let before = ALLOCATIONS.with(Cell::get);
+    COUNTING.with(|c| c.set(true));
+    let r = f();
+    COUNTING.with(|c| c.set(false));
+    (r, ALLOCATIONS.with(Cell::get) - before)
+}
+
+/// Communication step (s) at the default max_step: one substep per step.
+const STEP_S: f64 = 0.00314;
+const STEPS: usize = 3000;
+/// V = M a with M = 0.3, a = 330 m/s; ω = k V / b with k = 0.1, b = 0.2 m.
+const VELOCITY_MPS: f64 = 99.0;
+const OMEGA_RADPS: f64 = 0.1 * VELOCITY_MPS / 0.2;
+
+/// Pitch θ0 ± Δθ (deg) at time t: the 8 inputs with exact rates.
+fn inputs(mean_deg: f64, amplitude_deg: f64, t: f64) -> [f64; 8] {
+    let (a, m, w) = (amplitude_deg.to_radians(), mean_deg.to_radians(), OMEGA_RADPS);
+    let (s, c) = (w * t).sin_cos();
+    [m + a * s, a * w * c, -a * w * w * s, 0.0, 0.0, 0.0, VELOCITY_MPS, 0.0]
+}
+
+/// Steps one instance through `STEPS` communication steps; returns the allocations
+/// counted inside the FMI calls (only they run in the counted windows) and the
+/// worst status seen.
+fn allocations_over_a_run(model: i32, rates: i32, mean_deg: f64, amplitude_deg: f64) -> (u64, fmi2Status, f64) {
+    let fmu = Fmu::initialized(&[], &[("model", model), ("rates", rates)]);
+    let all_inputs = [
+        "pitch",
+        "pitch_rate",
+        "pitch_acceleration",
+        "plunge",
+        "plunge_velocity",
+        "plunge_acceleration",
+        "velocity",
+        "velocity_rate",
+    ]
+    .map(vr);
+    let sampled = ["pitch", "plunge", "velocity"].map(vr);
+    let coefficients = ["CL", "CM", "CD"].map(vr);
+    let every_real_output =
+        ["CL", "CM", "CD", "lift", "moment", "drag", "alpha_eff", "mach", "lift_stall_state", "lift_circulatory_rate"]
+            .map(vr);
+    let tunable = [vr("air_density")];
+    let mut worst = fmi2OK;
+    let mut allocations = 0;
+    let mut cl_range = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut t = 0.0;
+    for k in 0..STEPS {
+        let u = inputs(mean_deg, amplitude_deg, t);
+        let sampled_values = [u[0], u[3], u[6]];
+        let mut out = [0.0; 3];
+        let mut every = [0.0; 10];
+        let (statuses, n) = counted(|| {
+            let set = if rates == 1 {
+                fmi2SetReal(fmu.c, all_inputs.as_ptr(), 8, u.as_ptr())
+            } else {
+                fmi2SetReal(fmu.c, sampled.as_ptr(), 3, sampled_values.as_ptr())
+            };
+            // A tunable parameter now and then: fmi2SetReal's parameter path too.
+            let tune = if k % 500 == 250 { fmi2SetReal(fmu.c, tunable.as_ptr(), 1, &1.225) } else { fmi2OK };
+            let step = fmi2DoStep(fmu.c, t, STEP_S, 1);
+            let get = fmi2GetReal(fmu.c, coefficients.as_ptr(), 3, out.as_mut_ptr());
+            let get_all = if k % 100 == 0 {
+                fmi2GetReal(fmu.c, every_real_output.as_ptr(), every_real_output.len(), every.as_mut_ptr())
+            } else {
+                fmi2OK
+            };
+            [set, tune, step, get, get_all]
+        });
+        allocations += n;
+        worst = statuses.into_iter().fold(worst, Ord::max);
+        cl_range = (cl_range.0.min(out[0]), cl_range.1.max(out[0]));
+        t += STEP_S;
+    }
+    assert_eq!(worst, fmi2OK, "model {model}, rates {rates}: {:?}", fmu.messages());
+    (allocations, worst, cl_range.1 - cl_range.0)
+}
+
+/// Truth: the allocator in this binary sees allocations (else zero would prove nothing).
+#[test]
+fn the_counting_allocator_counts() {
+    let (v, n) = counted(|| Vec::<u64>::with_capacity(16));
+    drop(v);
+    assert_eq!(n, 1);
+    let (_, n) = counted(|| ());
+    assert_eq!(n, 0);
+}
+
+fn check_no_allocation(model: i32, model_name: &str) {
+    for (rates, rates_name) in [(1, "inputs"), (2, "differentiate")] {
+        for (case, mean, amplitude) in [("attached", 5.0, 2.0), ("deep stall", 15.0, 10.0)] {
+            let (allocations, _, cl_swing) = allocations_over_a_run(model, rates, mean, amplitude);
+            assert!(cl_swing > 0.05, "{model_name} {case}: the motion did not reach the outputs (CL swing {cl_swing})");
+            assert_eq!(
+                allocations, 0,
+                "{model_name}, rates={rates_name}, {case}: {allocations} heap allocations in {STEPS} steps of \
+                 fmi2SetReal + fmi2DoStep + fmi2GetReal"
+            );
+        }
+    }
+}
+
+#[test]
+fn quasi_steady_steps_without_allocating() {
+    check_no_allocation(1, "quasi_steady");
+}
+
+#[test]
+fn petot_steps_without_allocating() {
+    check_no_allocation(2, "petot");
+}
+
+#[test]
+fn modified_steps_without_allocating() {
+    check_no_allocation(3, "modified");
+}
