@@ -59,14 +59,23 @@ def main(argv=None):
     theta_rate = -amplitude * omega * np.sin(omega * t)
     theta_acceleration = -amplitude * omega**2 * np.cos(omega * t)
 
-    # fmpy takes inputs as a structured array: a 'time' column, then one per input.
-    with_rates = np.array(
-        list(zip(t, theta, theta_rate, theta_acceleration, np.full_like(t, V))),
-        dtype=[("time", float), ("pitch", float), ("pitch_rate", float),
-               ("pitch_acceleration", float), ("velocity", float)],
-    )
-    pitch_only = np.array(list(zip(t, theta, np.full_like(t, V))),
-                          dtype=[("time", float), ("pitch", float), ("velocity", float)])
+    # fmpy takes inputs as a structured array: a 'time' column, then one per input
+    # (an input without a column keeps its start value, and fmpy warns about it).
+    zero = np.zeros_like(t)
+    columns = {
+        "pitch": theta, "pitch_rate": theta_rate, "pitch_acceleration": theta_acceleration,
+        "plunge": zero, "plunge_velocity": zero, "plunge_acceleration": zero,
+        "velocity": np.full_like(t, V), "velocity_rate": zero,
+    }
+
+    def input_table(columns):
+        dtype = [("time", float)] + [(name, float) for name in columns]
+        return np.array(list(zip(t, *columns.values())), dtype=dtype)
+
+    with_rates = input_table(columns)
+    # rates=differentiate: only the values matter; the rate columns are ignored (zero).
+    pitch_only = input_table({n: (c if n in ("pitch", "plunge", "velocity") else zero)
+                              for n, c in columns.items()})
 
     runs = {  # name: (model, rates, input)
         "modified": ("modified", "inputs", with_rates),

@@ -5,7 +5,7 @@
 use crate::aero::{AeroConfig, AeroState, AirfoilKind, Loads, ModelKind, Motion, N_STATES};
 use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
-use crate::ode::{rk4_step, RK4_STABLE_RADIUS};
+use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
 use crate::state_codec::{Reader, Writer};
 use crate::variables::dynamic_stall::{idx, DESCRIPTION};
 
@@ -284,12 +284,9 @@ impl DynamicStall {
         worst
     }
 
-    /// Number of equal substeps for a step of `h` seconds from states `x`.
-    fn substeps(&self, sm: &StepMotion, h: f64, x: &AeroState) -> ModelResult<usize> {
-        let rate = [0.0, 0.5 * h, h]
-            .into_iter()
-            .map(|s| self.config.fastest_rate_per_s(&sm.at(s), x))
-            .fold(0.0, f64::max);
+    /// Number of equal substeps for a step of `h` seconds, given the fastest
+    /// aerodynamic rate over the step (1/s).
+    fn substeps(&self, h: f64, rate: f64) -> ModelResult<usize> {
         let stable = if rate > 0.0 { RK4_STABLE_RADIUS / rate } else { f64::INFINITY };
         let dt = self.max_step_s.min(stable);
         let n = (h / dt).ceil().max(1.0);
@@ -302,6 +299,27 @@ impl DynamicStall {
             )));
         }
         Ok(n as usize)
+    }
+
+    /// Integrates the states over `[s0, s0 + dt]` of the step, with one RK4 step, or
+    /// two if |alpha_eff| crosses the static stall angle inside it: the static data have
+    /// a kink there, and a step that ends on it keeps RK4's accuracy.
+    fn substep(config: &AeroConfig, sm: &StepMotion, x: &AeroState, s0: f64, dt: f64) -> AeroState {
+        let (m0, m1) = (sm.at(s0), sm.at(s0 + dt));
+        let split = config.stall_crossing_fraction(&m0, &m1).filter(|f| *f > 1e-6 && *f < 1.0 - 1e-6);
+        let one = |x: &AeroState, a: f64, b: f64| {
+            let (i0, im, i1) =
+                (config.at_motion(&sm.at(a)), config.at_motion(&sm.at(0.5 * (a + b))), config.at_motion(&sm.at(b)));
+            rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, b - a)
+        };
+        match split {
+            None => one(x, s0, s0 + dt),
+            Some(f) => {
+                let sc = s0 + f * dt;
+                let y = one(x, s0, sc);
+                one(&y, sc, s0 + dt)
+            }
+        }
     }
 }
 
@@ -473,22 +491,30 @@ impl Model for DynamicStall {
                 sm.velocity.value, sm.velocity.rate
             )));
         }
-        let n = self.substeps(&sm, h, &self.states)?;
-        let dt = h / n as f64;
         let config = self.config;
-        let mut f = |s: f64, x: &AeroState| config.derivatives(&sm.at(s), x);
-        let mut x = self.states;
-        for k in 0..n {
-            x = rk4_step(&mut f, k as f64 * dt, &x, dt);
-        }
+        let (m0, mm, m1) = (sm.at(0.0), sm.at(0.5 * h), sm.at(h));
+        let (i0, im, i1) = (config.at_motion(&m0), config.at_motion(&mm), config.at_motion(&m1));
+        let rate = i0.fastest_rate_per_s().max(im.fastest_rate_per_s()).max(i1.fastest_rate_per_s());
+        let n = self.substeps(h, rate)?;
+        let x = if n == 1 && config.stall_crossing_fraction(&m0, &m1).is_none() {
+            // The common case: one substep per communication step, its stages already built.
+            rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), &self.states, h)
+        } else {
+            let dt = h / n as f64;
+            let mut x = self.states;
+            for k in 0..n {
+                x = Self::substep(&config, &sm, &x, k as f64 * dt, dt);
+            }
+            x
+        };
         if let Some(bad) = (0..N_STATES).find(|&k| !x[k].is_finite()) {
             return Err(ModelError(format!(
                 "aerodynamic state {bad} became {} during the step; the instance keeps its state at t = {t} s",
                 x[bad]
             )));
         }
-        let end = sm.at(h);
-        let loads = config.loads(&end, &x);
+        let end = m1;
+        let loads = i1.loads(&x);
         if !(loads.cl.is_finite() && loads.cm.is_finite() && loads.cd.is_finite()) {
             return Err(ModelError(format!(
                 "the loads became non-finite (CL = {}, CM = {}, CD = {}); the instance keeps its state at t = {t} s",

@@ -535,23 +535,19 @@ impl Instance {
         Ok(fmi2OK)
     }
 
-    /// After a restore: every Real parameter, input and local is finite, and every
-    /// parameter and input passes the model's own check — as any value set through
-    /// fmi2SetReal had to.
+    /// After a restore: every Real parameter and input is finite and passes the model's
+    /// own check, as any value set through fmi2SetReal had to. (Computed values are not
+    /// checked: fmi2GetReal and fmi2DoStep refuse non-finite ones where they arise.)
     fn check_restored_values(&mut self) -> Result<(), String> {
         for (i, v) in self.variables().iter().enumerate() {
-            if v.var_type != VarType::Real
-                || !matches!(v.causality, Causality::Parameter | Causality::Input | Causality::Local)
-            {
+            if v.var_type != VarType::Real || !matches!(v.causality, Causality::Parameter | Causality::Input) {
                 continue;
             }
             let Ok(x) = self.model.get_real(i) else { continue };
             if !x.is_finite() {
                 return Err(format!("{} = {x}", v.name));
             }
-            if v.causality != Causality::Local {
-                self.model.check_real(i, x).map_err(|e| format!("{} = {x}: {}", v.name, e.0))?;
-            }
+            self.model.check_real(i, x).map_err(|e| format!("{} = {x}: {}", v.name, e.0))?;
         }
         Ok(())
     }

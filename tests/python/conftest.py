@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 import pathlib
+import re
 import zipfile
 from ctypes import byref
 from dataclasses import dataclass, field
@@ -192,6 +193,7 @@ class Instance:
         self.callbacks = make_callbacks()
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
         if logging_on:  # the status categories only: logAll would log every call
+            self.fmu.setDebugLogging(False, [])
             self.fmu.setDebugLogging(True, STATUS_CATEGORIES)
         self.time = 0.0
         self._freed = False
@@ -496,15 +498,52 @@ def raw_do_step(inst: Instance, t: float, h: float) -> int:
     return status_of(lambda: inst.fmu.fmi2DoStep(inst.fmu.component, t, h, 1))
 
 
+@dataclass(frozen=True)
+class Approx:
+    """A logged-number needle that matches within a relative tolerance."""
+
+    value: float
+    rel: float = 1e-3
+
+
+_NUMBER = re.compile(
+    r"(?<![A-Za-z0-9_.])[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf(?:inity)?|nan)(?![A-Za-z0-9_])",
+    re.IGNORECASE,
+)
+
+
+def numbers_in(text: str) -> list[float]:
+    """Every number written in `text` (not the digits inside words such as fmi2SetReal)."""
+    return [float(m.group(0)) for m in _NUMBER.finditer(text)]
+
+
+def _matches(needle, text: str) -> bool:
+    if isinstance(needle, tuple):
+        return any(_matches(n, text) for n in needle)
+    if isinstance(needle, str):
+        return needle.lower() in text.lower()
+    if isinstance(needle, bool):
+        return str(needle).lower() in text.lower() or _matches(int(needle), text)
+    if isinstance(needle, Approx):
+        return any(math.isfinite(x) and abs(x - needle.value) <= needle.rel * abs(needle.value)
+                   for x in numbers_in(text))
+    if isinstance(needle, (int, float)):
+        want = float(needle)
+        for x in numbers_in(text):
+            if math.isnan(want) and math.isnan(x):
+                return True
+            if x == want:
+                return True
+        return False
+    raise TypeError(needle)
+
+
 def logged(inst: Instance, *needles, min_status: int = FMI2_ERROR) -> bool:
-    """Whether one message of at least `min_status` contains every needle
-    (case-insensitive; a tuple needle matches when any of its strings does)."""
+    """Whether one message of at least `min_status` contains every needle: a string
+    (case-insensitive substring), a number (written as a number in the text, in any
+    spelling: 0.3, 3e-1, NaN, -inf), an Approx, or a tuple of alternatives."""
     for status, _, text in inst.messages:
-        if status < min_status:
-            continue
-        low = text.lower()
-        if all(any(n.lower() in low for n in (needle if isinstance(needle, tuple) else (needle,)))
-               for needle in needles):
+        if status >= min_status and all(_matches(n, text) for n in needles):
             return True
     return False
 

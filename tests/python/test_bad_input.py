@@ -20,6 +20,7 @@ import pytest
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
 
 from conftest import (
+    Approx,
     FMI2_ERROR,
     FMI2_OK,
     Instance,
@@ -72,15 +73,14 @@ def assert_intact(inst, twin, before, n=12):
 
 
 @pytest.mark.parametrize("name", ["pitch", "plunge_velocity", "velocity", "pitch_rate"])
-@pytest.mark.parametrize("value,spelled", [(math.nan, "nan"), (math.inf, "inf"),
-                                           (-math.inf, "inf")])
-def test_non_finite_input_is_refused_at_set(pair, name, value, spelled):
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_is_refused_at_set(pair, name, value):
     inst, twin, before = pair
     kept = inst.get(name)
     status = raw_set_real(inst, inst.vr(name), value)
     assert status == FMI2_ERROR, f"fmi2SetReal({name} = {value}) returned {status}"
-    assert logged(inst, name, spelled), (
-        f"no error message naming {name} and {spelled}:\n{messages_text(inst)}")
+    assert logged(inst, name, value), (
+        f"no error message naming {name} and {value}:\n{messages_text(inst)}")
     assert inst.get(name) == kept, f"{name}: the refused value was stored"
     assert_intact(inst, twin, before)
 
@@ -90,7 +90,7 @@ def test_non_finite_parameter_is_refused_at_set(new_instance):
     inst.fmu.setupExperiment(startTime=0.0)
     status = raw_set_real(inst, inst.vr("semichord"), math.nan)
     assert status == FMI2_ERROR
-    assert logged(inst, "semichord", "nan"), messages_text(inst)
+    assert logged(inst, "semichord", math.nan), messages_text(inst)
     # Still usable: initialize (fmi2GetReal is allowed from initialization mode on)
     # and run like a fresh instance.
     inst.fmu.enterInitializationMode()
@@ -105,30 +105,30 @@ def test_non_finite_parameter_is_refused_at_set(new_instance):
 # --------------------------------------------------------- physically invalid inputs
 
 
-@pytest.mark.parametrize("velocity,spelled", [(0.0, "0"), (-10.0, "-10")])
-def test_velocity_not_positive_is_refused_when_used(pair, velocity, spelled):
+@pytest.mark.parametrize("velocity", [0.0, -10.0])
+def test_velocity_not_positive_is_refused_when_used(pair, velocity):
     inst, twin, before = pair
     assert raw_set_real(inst, inst.vr("velocity"), velocity) == FMI2_OK, (
         "a finite velocity is stored at set time and checked when used")
     assert raw_do_step(inst, inst.time, STEP) == FMI2_ERROR, f"fmi2DoStep with V = {velocity}"
-    assert logged(inst, "velocity", spelled), messages_text(inst)
+    assert logged(inst, "velocity", velocity), messages_text(inst)
     inst.clear_messages()
     assert raw_get(inst, "Real", [inst.vr("CL")]) == FMI2_ERROR, (
         f"fmi2GetReal(CL) with V = {velocity} must not return a value")
-    assert logged(inst, "velocity", spelled), messages_text(inst)
+    assert logged(inst, "velocity", velocity), messages_text(inst)
     # Time did not advance: a good step from the same point is accepted.
     inst.set("velocity", MOTION.velocity(inst.time))
     assert_intact(inst, twin, before)
 
 
-@pytest.mark.parametrize("velocity,spelled", [(330.0, "330"), (400.0, "400")])
-def test_mach_at_or_above_one_is_refused_when_used(pair, velocity, spelled):
+@pytest.mark.parametrize("velocity", [330.0, 400.0])
+def test_mach_at_or_above_one_is_refused_when_used(pair, velocity):
     """M = velocity / speed_of_sound (330 m/s) ≥ 1."""
     inst, twin, before = pair
     assert raw_set_real(inst, inst.vr("velocity"), velocity) == FMI2_OK
     assert raw_do_step(inst, inst.time, STEP) == FMI2_ERROR, f"fmi2DoStep with V = {velocity}"
-    mach = f"{velocity / 330.0:.3f}"[:4]
-    assert logged(inst, ("mach", "velocity"), (spelled, mach)), messages_text(inst)
+    assert logged(inst, ("mach", "velocity"), (velocity, Approx(velocity / 330.0, 1e-2))), (
+        messages_text(inst))
     inst.clear_messages()
     assert raw_get(inst, "Real", [inst.vr("CL")]) == FMI2_ERROR
     inst.set("velocity", MOTION.velocity(inst.time))
@@ -143,7 +143,8 @@ def test_speed_of_sound_making_mach_above_one_is_refused(pair):
     if status == FMI2_OK:
         status = raw_do_step(inst, inst.time, STEP)
     assert status == FMI2_ERROR
-    assert logged(inst, ("mach", "speed_of_sound", "velocity"), ("50", "1.98")), messages_text(inst)
+    assert logged(inst, ("mach", "speed_of_sound"), (50.0, Approx(99.0 / 50.0, 1e-2))), (
+        messages_text(inst))
     inst.set("speed_of_sound", 330.0)
     assert_intact(inst, twin, before)
 
@@ -155,7 +156,7 @@ def test_speed_of_sound_making_mach_above_one_is_refused(pair):
 def test_unknown_value_reference_get(pair, kind):
     inst, twin, before = pair
     assert raw_get(inst, kind, [9999]) == FMI2_ERROR
-    assert logged(inst, "9999"), messages_text(inst)
+    assert logged(inst, 9999), messages_text(inst)
     assert_intact(inst, twin, before)
 
 
@@ -165,7 +166,7 @@ def test_unknown_value_reference_set(pair):
                           (raw_set_boolean, True), (raw_set_string, "x")):
         inst.clear_messages()
         assert setter(inst, 9999, value) == FMI2_ERROR, setter.__name__
-        assert logged(inst, "9999"), f"{setter.__name__}:\n{messages_text(inst)}"
+        assert logged(inst, 9999), f"{setter.__name__}:\n{messages_text(inst)}"
     assert_intact(inst, twin, before)
 
 
@@ -225,19 +226,19 @@ def test_step_after_terminate_then_reset_recovers(new_instance):
 # --------------------------------------------------------- fixed parameters
 
 
-@pytest.mark.parametrize("name,value,spelled", [
-    ("semichord", 0.3, "0.3"), ("span", 2.0, "2"), ("max_step", 0.001, "0.001"),
-    ("model", 1, "1"), ("rates", 1, "1"), ("airfoil", 2, "2"),
-    ("mach_from_velocity", False, ("false", "0")), ("polar_file", "x.csv", "x.csv"),
+@pytest.mark.parametrize("name,value", [
+    ("semichord", 0.3), ("span", 2.5), ("max_step", 0.001),
+    ("model", 1), ("rates", 1), ("airfoil", 2),
+    ("mach_from_velocity", False), ("polar_file", "x.csv"),
 ])
-def test_fixed_parameter_after_initialization(pair, name, value, spelled):
+def test_fixed_parameter_after_initialization(pair, name, value):
     inst, twin, before = pair
     kept = inst.get(name)
     v = inst.vars[name]
     setter = {"Real": raw_set_real, "Integer": raw_set_integer, "Enumeration": raw_set_integer,
               "Boolean": raw_set_boolean, "String": raw_set_string}[v.type]
     assert setter(inst, v.valueReference, value) == FMI2_ERROR, f"set {name} after init"
-    assert logged(inst, name, spelled), messages_text(inst)
+    assert logged(inst, name, value), messages_text(inst)
     assert inst.get(name) == kept
     assert_intact(inst, twin, before)
 
@@ -253,11 +254,11 @@ def test_tunable_parameter_after_initialization_is_accepted(pair):
 # --------------------------------------------------------------- step arguments
 
 
-@pytest.mark.parametrize("step,spelled", [(0.0, "0"), (-0.001, "-0.001"), (math.nan, "nan")])
-def test_step_size_not_positive(pair, step, spelled):
+@pytest.mark.parametrize("step", [0.0, -0.001, math.nan])
+def test_step_size_not_positive(pair, step):
     inst, twin, before = pair
     assert raw_do_step(inst, inst.time, step) == FMI2_ERROR
-    assert logged(inst, ("step", "communicationStepSize"), spelled), messages_text(inst)
+    assert logged(inst, ("step", "communicationStepSize"), step), messages_text(inst)
     assert_intact(inst, twin, before)
 
 
@@ -266,7 +267,7 @@ def test_communication_point_mismatch(pair, offset):
     inst, twin, before = pair
     point = inst.time + offset
     assert raw_do_step(inst, point, STEP) == FMI2_ERROR
-    assert logged(inst, ("communication", "time")), messages_text(inst)
+    assert logged(inst, ("communication", "time"), point), messages_text(inst)
     assert_intact(inst, twin, before)
 
 

@@ -90,7 +90,7 @@ def test_plunge_first_derivative_is_second_order(new_instance):
     for p in orders:
         assert 1.8 <= p <= 2.3, f"first-derivative order {p:.2f}, claimed 2"
     for e, bound in zip(errors, predicted):
-        assert e <= 1.5 * bound, f"error {e:.3g} exceeds 1.5 × the leading term {bound:.3g}"
+        assert e <= 1.1 * bound, f"error {e:.3g} exceeds 1.1 × the leading term {bound:.3g}"
 
 
 def test_plunge_first_derivative_nonuniform_grid(new_instance):
@@ -118,7 +118,7 @@ def test_pitch_quasi_steady_error_and_order(new_instance):
                                                  + math.pi * B**2 * h / (2 * V**2)))
     orders = report("pitch-only CL, quasi_steady", errors, results[0][1], predicted)
     for e, bound in zip(errors, predicted):
-        assert e <= 1.5 * bound, f"CL error {e:.3g} exceeds 1.5 × the leading term {bound:.3g}"
+        assert e <= 1.1 * bound, f"CL error {e:.3g} exceeds 1.1 × the leading term {bound:.3g}"
     for p, (n0, n1) in zip(orders, zip(STEPS_PER_CYCLE, STEPS_PER_CYCLE[1:])):
         # Order the two leading terms give between these steps, with a margin.
         h0, h1 = PERIOD / n0, PERIOD / n1
@@ -140,8 +140,10 @@ def test_pitch_modified_model_error_shrinks(new_instance):
         errors = [e for e, _ in results]
         scale = results[0][1]
         orders = report(f"pitch-only {output}, modified", errors, scale)
+        # Measured: CL 1.52, 1.33; CM 1.60, 1.43 (between the first-order θ̈ part
+        # and the second-order θ̇ part, as for the quasi-steady model).
         for p in orders:
-            assert p >= 0.9, f"{output}: error shrinks at order {p:.2f} only"
+            assert p >= 1.1, f"{output}: error shrinks at order {p:.2f} only"
         assert errors[0] <= 0.02 * scale, (
             f"{output}: at H = T/{STEPS_PER_CYCLE[0]} the differentiation error "
             f"{errors[0]:.3g} exceeds 2% of the peak {scale:.3g}"
@@ -167,8 +169,9 @@ def test_host_derivatives_orders_1_and_2_equal_exact_rates(new_instance, model):
 
 
 def test_host_derivative_order_1_only(new_instance):
-    """Only first derivatives from the host (order 1): θ̈ must still come from
-    somewhere consistent — the error must be below the pure-sample one and shrink."""
+    """Only first derivatives from the host (order 1): θ̈ then comes from the samples,
+    so this isolates the second-derivative estimate — first order, as claimed, and
+    below the error with no host derivatives at all."""
     params = {"model": "quasi_steady"}
     sampled = [last_cycle_error(new_instance, params, PITCH, n, "CL")[0] for n in STEPS_PER_CYCLE]
     results = [last_cycle_error(new_instance, params, PITCH, n, "CL", host_derivatives=(1,))
@@ -176,7 +179,7 @@ def test_host_derivative_order_1_only(new_instance):
     errors = [e for e, _ in results]
     orders = report("pitch-only CL, quasi_steady, host derivative order 1", errors, results[0][1])
     for p in orders:
-        assert p >= 0.9, f"error with host first derivatives shrinks at order {p:.2f} only"
+        assert 0.9 <= p <= 1.2, f"second-derivative order {p:.2f}, claimed 1"
     for e, s in zip(errors, sampled):
         assert e <= s * (1 + 1e-9), (
             f"host first derivatives made CL worse ({e:.3g}) than samples alone ({s:.3g})"

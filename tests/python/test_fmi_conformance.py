@@ -289,3 +289,37 @@ def test_documentation_lists_every_variable(fmu_path, model_description):
     for v in model_description.modelVariables:
         assert re.search(rf"<code>{re.escape(v.name)}</code>\s*(</td><td class=\"num\">|\()\s*{v.valueReference}\b",
                          html), f"{v.name}: value reference {v.valueReference} not in the documentation"
+
+
+def test_debug_logging_switches_categories(new_instance, model_description):
+    """fmi2SetDebugLogging as FMI 2.0 §2.1.5 words it: loggingOn with no categories
+    outputs all; with categories, only those; off with none, nothing."""
+    declared = {c.name for c in model_description.logCategories}
+    inst = new_instance({}, logging_on=False)
+    vr = [inst.vr("CL")]
+
+    inst.fmu.setDebugLogging(True, [])
+    inst.clear_messages()
+    inst.fmu.getReal(vr)
+    assert any(c == "logAll" for _, c, _ in inst.messages), "logAll on: no message of a call"
+
+    inst.fmu.setDebugLogging(True, ["logStatusError"])
+    inst.clear_messages()
+    inst.fmu.getReal(vr)
+    assert inst.messages == [], (
+        "only logStatusError is on, yet an OK call logged: " + repr(inst.messages))
+    from conftest import raw_get
+
+    raw_get(inst, "Real", [9999])
+    assert [c for _, c, _ in inst.messages] == ["logStatusError"], inst.messages
+
+    inst.fmu.setDebugLogging(False, [])
+    inst.clear_messages()
+    inst.fmu.getReal(vr)
+    assert inst.messages == []
+
+    inst.fmu.setDebugLogging(True, [])
+    inst.fmu.getReal(vr)
+    raw_get(inst, "Real", [9999])
+    for _, category, _ in inst.messages:
+        assert category in declared, f"message category {category!r} is not declared"

@@ -9,6 +9,8 @@ give every output bit for bit as their solo runs.
 import math
 import threading
 
+import pytest
+
 from conftest import REAL_OUTPUTS, harmonic_pitch, harmonic_plunge, combine, run_motion
 
 DEG = math.pi / 180.0
@@ -35,13 +37,14 @@ def solo(new_instance, params, motion):
 
 
 def step_rows(inst, motion, k, with_rates):
-    """Set the inputs of t_k, read the outputs, step to t_{k+1}: one row."""
+    """Set the inputs of t_k, read the outputs, step to t_{k+1}: one row. The same
+    calls, with the same arguments, as run_motion makes for the solo runs."""
     t = k * STEP
     values = motion.values(t, with_rates)
     inst.fmu.setReal([inst.vr(n) for n in values], list(values.values()))
     row = [float(x) for x in inst.outputs()]
     if k < N_STEPS:
-        inst.fmu.doStep(t, STEP)
+        inst.fmu.doStep(t, (k + 1) * STEP - t)
         inst.time = (k + 1) * STEP
     return row
 
@@ -108,3 +111,30 @@ def test_instances_in_parallel_threads_equal_solo_runs(new_instance):
     assert not errors, errors
     for i in range(len(CONFIGS)):
         assert results[i] == expected[i], f"thread {i} differs from its solo run"
+
+
+@pytest.mark.full
+def test_many_instances_in_many_threads_long_runs(new_instance):
+    """Long test (scripts/test --full): eight instances, the three configurations
+    repeated, 2000 steps each in eight threads, against solo runs."""
+    global N_STEPS
+    saved, N_STEPS = N_STEPS, 2000
+    try:
+        configs = [CONFIGS[i % len(CONFIGS)] for i in range(8)]
+        expected = [solo(new_instance, p, m) for p, m in CONFIGS]
+        insts = [new_instance(p) for p, _ in configs]
+        results = [None] * len(configs)
+
+        def work(i):
+            rates = configs[i][0].get("rates") == "inputs"
+            results[i] = [step_rows(insts[i], configs[i][1], k, rates) for k in range(N_STEPS + 1)]
+
+        threads = [threading.Thread(target=work, args=(i,)) for i in range(len(configs))]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout=600)
+        for i in range(len(configs)):
+            assert results[i] == expected[i % len(CONFIGS)], f"thread {i} differs from its solo run"
+    finally:
+        N_STEPS = saved

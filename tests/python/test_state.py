@@ -197,3 +197,26 @@ def test_corrupt_state_is_refused_and_instance_keeps_working(new_instance):
 
     # The instance continues exactly like its untouched twin.
     assert continue_run(inst, 20, False) == continue_run(twin, 20, False)
+
+
+@pytest.mark.full
+def test_save_restore_at_many_points_of_a_long_run(new_instance):
+    """Long test (scripts/test --full): along 20 cycles of deep stall, save every 37
+    steps, run 11, restore (alternately from a state and from its bytes), rerun: equal."""
+    inst = new_instance(CASES["modified_differentiate"])
+    n_total = int(20 * PERIOD / STEP)
+    done = 0
+    while done < n_total:
+        t_saved = inst.time
+        state = inst.fmu.getFMUstate()
+        first = continue_run(inst, 11, False)
+        if (done // 37) % 2:
+            blob = inst.fmu.serializeFMUstate(state)
+            inst.fmu.freeFMUstate(state)
+            state = inst.fmu.deSerializeFMUstate(blob)
+        inst.fmu.setFMUstate(state)
+        inst.fmu.freeFMUstate(state)
+        inst.time = t_saved
+        assert continue_run(inst, 11, False) == first, f"after {done} steps"
+        run_motion(inst, DEEP_STALL, STEP, 37 - 11, with_rates=False)
+        done += 37

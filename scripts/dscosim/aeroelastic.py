@@ -1,0 +1,173 @@
+"""The paper's aeroelastic case (Laxman & Venkatesan 2007, Section III.B) as a co-simulation
+of the two FMUs of this repository, and its monolithic cross-check.
+
+DynamicStall (``rates=inputs``) receives pitch θ(t) + ϕ, plunge h, the flow V(t) and their
+rates from AirfoilSection and the prescribed signals; AirfoilSection receives lift and moment
+(about the quarter chord, which is the elastic axis: the paper's Section III.B places the
+elastic axis, the aerodynamic centre and — at 0 % — the centre of mass there).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import subprocess
+
+import numpy as np
+
+from .master import CoSimulation, Fmu, Result, connect
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+FMU_DIR = REPO / "target" / "fmu"
+MONOLITHIC = REPO / "target" / "release" / "aeroelastic-monolithic"
+
+# Section III.B of the paper.
+SEMICHORD_M = 0.209
+OMEGA_RADPS = 22.82
+PITCH_MEAN_RAD = math.radians(12.0)
+PITCH_AMPLITUDE_RAD = math.radians(6.0)
+VELOCITY_MEAN_MPS = 113.0
+VELOCITY_RELATIVE_AMPLITUDE = 0.40
+STEP_S = 0.00314
+FORCING_HZ = OMEGA_RADPS / (2 * math.pi)
+PERIOD_S = 2 * math.pi / OMEGA_RADPS
+
+#: bounds past which a response counts as diverged (the monolithic integrator uses the same)
+PLUNGE_LIMIT_M = 50 * SEMICHORD_M
+TWIST_LIMIT_RAD = 1.0
+
+#: the recorded variables and their CSV column names
+COLUMNS = {
+    "section.plunge": "h",
+    "section.plunge_velocity": "hd",
+    "section.plunge_acceleration": "hdd",
+    "section.twist": "phi",
+    "section.twist_rate": "phid",
+    "section.twist_acceleration": "phidd",
+    "aero.CL": "CL",
+    "aero.CM": "CM",
+    "aero.lift": "lift",
+    "aero.moment": "moment",
+    "aero.alpha_eff": "alpha_eff",
+}
+
+
+def pitch(t: float) -> float:
+    return PITCH_MEAN_RAD - PITCH_AMPLITUDE_RAD * math.cos(OMEGA_RADPS * t)
+
+
+def pitch_rate(t: float) -> float:
+    return PITCH_AMPLITUDE_RAD * OMEGA_RADPS * math.sin(OMEGA_RADPS * t)
+
+
+def pitch_acceleration(t: float) -> float:
+    return PITCH_AMPLITUDE_RAD * OMEGA_RADPS**2 * math.cos(OMEGA_RADPS * t)
+
+
+def velocity(t: float) -> float:
+    return VELOCITY_MEAN_MPS * (1.0 + VELOCITY_RELATIVE_AMPLITUDE * math.cos(OMEGA_RADPS * t))
+
+
+def velocity_rate(t: float) -> float:
+    return -VELOCITY_MEAN_MPS * VELOCITY_RELATIVE_AMPLITUDE * OMEGA_RADPS * math.sin(OMEGA_RADPS * t)
+
+
+def connections():
+    """The connection list: pitch = θ(t) + ϕ (and its rates), plunge = h, flow V(t); loads back.
+    The aerodynamic inputs carry their own rates, so only the loads are interpolated."""
+    return [
+        connect("aero.pitch", pitch, "section.twist", interpolate=False),
+        connect("aero.pitch_rate", pitch_rate, "section.twist_rate", interpolate=False),
+        connect("aero.pitch_acceleration", pitch_acceleration, "section.twist_acceleration", interpolate=False),
+        connect("aero.plunge", "section.plunge", interpolate=False),
+        connect("aero.plunge_velocity", "section.plunge_velocity", interpolate=False),
+        connect("aero.plunge_acceleration", "section.plunge_acceleration", interpolate=False),
+        connect("aero.velocity", velocity, interpolate=False),
+        connect("aero.velocity_rate", velocity_rate, interpolate=False),
+        connect("section.lift", "aero.lift"),
+        connect("section.moment", "aero.moment"),
+    ]
+
+
+def build(model: str = "modified", cg_offset: float = 0.0, coupling: str = "implicit", step: float = STEP_S,
+          twist_start: float = 0.0, fmu_dir: os.PathLike | str = FMU_DIR, tolerance: float = 1e-10,
+          max_iterations: int = 30, interpolation: str = "linear", section_parameters: dict | None = None,
+          aero_parameters: dict | None = None) -> CoSimulation:
+    """The co-simulation of Section III.B for one aerodynamic model and centre-of-mass offset
+    (fraction of chord, aft of the elastic axis)."""
+    fmu_dir = pathlib.Path(fmu_dir)
+    aero = {"model": model, "semichord": SEMICHORD_M, "rates": "inputs", **(aero_parameters or {})}
+    section = {"cg_offset": cg_offset, "semichord": SEMICHORD_M, "twist_start": twist_start,
+               **(section_parameters or {})}
+    fmus = [
+        Fmu("aero", str(fmu_dir / "DynamicStall.fmu"), aero),
+        Fmu("section", str(fmu_dir / "AirfoilSection.fmu"), section),
+    ]
+    return CoSimulation(
+        fmus, connections(), step, coupling=coupling, tolerance=tolerance, max_iterations=max_iterations,
+        interpolation=interpolation, order=["aero", "section"], record=list(COLUMNS),
+        limits={"section.plunge": PLUNGE_LIMIT_M, "section.twist": TWIST_LIMIT_RAD},
+    )
+
+
+def run(duration: float, **options) -> Result:
+    """Builds (see `build`) and runs for `duration` seconds."""
+    return build(**options).run(duration)
+
+
+def as_columns(result: Result) -> dict:
+    """The recorded values under their CSV names, with time as "t"."""
+    out = {"t": result.time}
+    for ref, name in COLUMNS.items():
+        out[name] = result.values[ref]
+    return out
+
+
+# --------------------------------------------------------------------------- monolithic
+
+
+def _monolithic_binary() -> pathlib.Path:
+    if not MONOLITHIC.is_file():
+        subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "aeroelastic-monolithic"],
+                       cwd=REPO, check=True)
+    return MONOLITHIC
+
+
+def monolithic(model: str = "modified", cg_offset: float = 0.0, duration: float = 20.0, step: float = STEP_S,
+               twist_start: float = 0.0, max_step: float | None = None, plain_rk4: bool = False,
+               extra_args=(), workdir: os.PathLike | str | None = None) -> dict:
+    """Runs the Rust monolithic integrator (src/aeroelastic.rs); returns its columns
+    (t, h, hd, hdd, phi, phid, phidd, CL, CM) and "summary"."""
+    import tempfile
+
+    binary = _monolithic_binary()
+    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
+        csv = pathlib.Path(tmp) / "monolithic.csv"
+        summary = pathlib.Path(tmp) / "summary.json"
+        args = [str(binary), "--model", model, "--cg-offset", repr(cg_offset), "--duration", repr(duration),
+                "--step", repr(step), "--twist-start", repr(twist_start), "--out", str(csv), "--summary", str(summary)]
+        if max_step is not None:
+            args += ["--max-step", repr(max_step)]
+        if plain_rk4:
+            args.append("--plain-rk4")
+        args += list(extra_args)
+        subprocess.run(args, check=True, capture_output=True, text=True)
+        data = np.genfromtxt(csv, delimiter=",", names=True)
+        out = {name: np.atleast_1d(data[name]) for name in data.dtype.names}
+        out["summary"] = json.loads(summary.read_text())
+    return out
+
+
+def benettin(model: str = "modified", cg_offset: float = 0.05, step: float = STEP_S, transient: float = 50.0,
+             averaging: float = 200.0, renorm_steps: int = 10, d0: float = 1e-7, blocks: int = 5,
+             extra_args=()) -> dict:
+    """The largest Lyapunov exponent by Benettin's renormalized two-trajectory method, from the
+    monolithic integrator (JSON of `aeroelastic-monolithic --benettin`)."""
+    binary = _monolithic_binary()
+    args = [str(binary), "--benettin", "--model", model, "--cg-offset", repr(cg_offset), "--step", repr(step),
+            "--transient", repr(transient), "--averaging", repr(averaging), "--renorm-steps", str(renorm_steps),
+            "--d0", repr(d0), "--blocks", str(blocks), *extra_args]
+    done = subprocess.run(args, check=True, capture_output=True, text=True)
+    return json.loads(done.stdout)
