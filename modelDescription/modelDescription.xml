@@ -23,6 +23,7 @@
     providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"><BaseUnit/></Unit>
+    <Unit name="1/rad"><BaseUnit rad="-1"/></Unit>
     <Unit name="m"><BaseUnit m="1"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
@@ -380,6 +381,16 @@
     <ScalarVariable name="substeps" valueReference="300" causality="local" variability="discrete" initial="calculated"
       description="number of internal integration substeps taken in the last fmi2DoStep">
       <Integer/>
+    </ScalarVariable>
+    <!-- 62 -->
+    <ScalarVariable name="polar_lift_slope" valueReference="106" causality="parameter" variability="fixed"
+      description="airfoil=table: lift-curve slope of the attached range, per radian; 0 (the default) fits it from the table (docs/polars.md)">
+      <Real unit="1/rad" start="0"/>
+    </ScalarVariable>
+    <!-- 63 -->
+    <ScalarVariable name="polar_zero_lift_angle" valueReference="107" causality="parameter" variability="fixed"
+      description="airfoil=table: zero-lift angle, used with polar_lift_slope when that is > 0">
+      <Real unit="rad" displayUnit="deg" start="0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -88,7 +88,7 @@ pub struct Evaluation {
 }
 
 /// The aeroelastic system of Section III.B.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Aeroelastic {
     pub section: SectionParameters,
     pub aero: AeroConfig,

@@ -207,7 +207,22 @@ impl Polar {
         if a.len() < MIN_POINTS {
             return Err(err(last_line, format!("{} data rows; at least {MIN_POINTS} are needed", a.len())));
         }
-        let linear = derive_linear_parts(&a, &cl, &cd, &cm).map_err(|r| err(0, r))?;
+        Self::from_rows(file, a, cl, cd, cm)
+    }
+
+    /// A polar from its rows (angles strictly increasing, values finite, as `parse`
+    /// checks); the linear parts are derived here, so the same rows always give the
+    /// same polar (FMU states store the rows, not the derived values).
+    pub fn from_rows(file: &str, a: Vec<f64>, cl: Vec<f64>, cd: Vec<f64>, cm: Vec<f64>) -> Result<Polar, PolarError> {
+        let err = |reason: String| PolarError { file: file.to_string(), line: 0, reason };
+        let n = a.len();
+        if n < MIN_POINTS || cl.len() != n || cd.len() != n || cm.len() != n {
+            return Err(err(format!("{n} data rows; at least {MIN_POINTS} are needed")));
+        }
+        if a.windows(2).any(|w| !(w[1] > w[0])) || [&a, &cl, &cd, &cm].iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+            return Err(err("angles must be strictly increasing and every value finite".into()));
+        }
+        let linear = derive_linear_parts(&a, &cl, &cd, &cm).map_err(err)?;
         Ok(Polar {
             file: file.to_string(),
             cl_interp: Pchip::new(&a, &cl),

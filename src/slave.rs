@@ -6,7 +6,10 @@ use crate::aero::{AeroConfig, AeroState, AirfoilKind, Loads, ModelKind, Motion, 
 use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
 use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
+use crate::polar::Polar;
 use crate::state_codec::{Reader, Writer};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use crate::variables::dynamic_stall::{idx, DESCRIPTION};
 
 /// Most substeps one fmi2DoStep may take (about 0.1–0.5 s of CPU): a larger
@@ -37,11 +40,20 @@ struct HostDerivatives {
     set: [[bool; 2]; 3],
 }
 
+/// The slave's own Real parameters (those not in [`AeroConfig`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct SlaveParameters {
+    max_step_s: f64,
+    /// airfoil=table: the user's lift slope (1/rad; 0 = fit it) and zero-lift angle (rad).
+    polar_lift_slope_per_rad: f64,
+    polar_zero_lift_rad: f64,
+}
+
 #[derive(Clone, Debug)]
 pub struct DynamicStall {
     config: AeroConfig,
     rates: RatesMode,
-    max_step_s: f64,
+    params: SlaveParameters,
     polar_file: String,
     /// The inputs as the host set them (rate inputs included).
     inputs: Motion,
@@ -71,7 +83,7 @@ fn start_real(i: usize) -> f64 {
 }
 
 /// The Real parameter slot of table index `i`, in a config and max_step.
-fn real_parameter<'a>(config: &'a mut AeroConfig, max_step: &'a mut f64, i: usize) -> Option<&'a mut f64> {
+fn real_parameter<'a>(config: &'a mut AeroConfig, params: &'a mut SlaveParameters, i: usize) -> Option<&'a mut f64> {
     let o = &mut config.onera;
     let c = &mut config.lift_deficiency;
     Some(match i {
@@ -80,7 +92,9 @@ fn real_parameter<'a>(config: &'a mut AeroConfig, max_step: &'a mut f64, i: usiz
         idx::AIR_DENSITY => &mut config.air_density_kgpm3,
         idx::SPEED_OF_SOUND => &mut config.speed_of_sound_mps,
         idx::MACH_NUMBER => &mut config.mach_number,
-        idx::MAX_STEP => max_step,
+        idx::MAX_STEP => &mut params.max_step_s,
+        idx::POLAR_LIFT_SLOPE => &mut params.polar_lift_slope_per_rad,
+        idx::POLAR_ZERO_LIFT_ANGLE => &mut params.polar_zero_lift_rad,
         idx::LIFT_D1 => &mut o.lift_d1,
         idx::LIFT_A0 => &mut o.lift_a0,
         idx::LIFT_A1 => &mut o.lift_a1,
@@ -153,6 +167,7 @@ fn model_code(k: ModelKind) -> i32 {
 fn airfoil_kind(v: i32) -> AirfoilKind {
     match v {
         idx::AIRFOIL_NACA23010 => AirfoilKind::Naca23010,
+        idx::AIRFOIL_TABLE => AirfoilKind::Table,
         _ => AirfoilKind::Naca0012,
     }
 }
@@ -161,6 +176,7 @@ fn airfoil_code(k: AirfoilKind) -> i32 {
     match k {
         AirfoilKind::Naca0012 => idx::AIRFOIL_NACA0012,
         AirfoilKind::Naca23010 => idx::AIRFOIL_NACA23010,
+        AirfoilKind::Table => idx::AIRFOIL_TABLE,
     }
 }
 
@@ -168,12 +184,11 @@ impl DynamicStall {
     /// A new instance with the model description's start values.
     pub fn new() -> Self {
         let mut config = AeroConfig::default();
-        let mut max_step = 0.0;
-        for (i, v) in DESCRIPTION.variables.iter().enumerate() {
-            if let Some(slot) = real_parameter(&mut config, &mut max_step, i) {
+        let mut params = SlaveParameters::default();
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(slot) = real_parameter(&mut config, &mut params, i) {
                 *slot = start_real(i);
             }
-            let _ = v;
         }
         let mut inputs = Motion::default();
         for i in 0..DESCRIPTION.variables.len() {
@@ -194,7 +209,7 @@ impl DynamicStall {
         Self {
             config,
             rates,
-            max_step_s: max_step,
+            params,
             polar_file: String::new(),
             inputs,
             host_derivatives: HostDerivatives::default(),
@@ -263,6 +278,45 @@ impl DynamicStall {
     }
 }
 
+impl SlaveParameters {
+    /// The user's lift line, when given (`polar_lift_slope` > 0), replaces the fitted one.
+    fn apply_lift_line(&self, polar: Polar) -> Polar {
+        if self.polar_lift_slope_per_rad > 0.0 {
+            polar.with_lift_line(self.polar_lift_slope_per_rad.to_radians(), self.polar_zero_lift_rad.to_degrees())
+        } else {
+            polar
+        }
+    }
+}
+
+/// `polar_file`: an absolute path; else a file name inside the FMU's `resources/`;
+/// else a path relative to the working directory.
+fn resolve_polar_file(name: &str, env: &Environment) -> ModelResult<PathBuf> {
+    if name.is_empty() {
+        return Err(ModelError(
+            "polar_file = \"\": airfoil = table needs a polar file (a path, or a file name inside the FMU's resources/)"
+                .into(),
+        ));
+    }
+    let given = Path::new(name);
+    if given.is_absolute() {
+        return Ok(given.to_path_buf());
+    }
+    if let Some(dir) = &env.resource_dir {
+        let in_resources = dir.join(given);
+        if in_resources.is_file() {
+            return Ok(in_resources);
+        }
+    }
+    if given.is_file() {
+        return Ok(given.to_path_buf());
+    }
+    Err(ModelError(format!(
+        "polar_file = \"{name}\": no such file in the FMU's resources/ ({}) nor relative to the working directory",
+        env.resource_dir.as_ref().map(|d| d.display().to_string()).unwrap_or_else(|| "not given by the host".into())
+    )))
+}
+
 impl DynamicStall {
     /// The lowest velocity of the step's velocity polynomial over `[0, h]`.
     fn lowest_velocity(sm: &StepMotion, h: f64) -> (f64, f64) {
@@ -288,14 +342,14 @@ impl DynamicStall {
     /// aerodynamic rate over the step (1/s).
     fn substeps(&self, h: f64, rate: f64) -> ModelResult<usize> {
         let stable = if rate > 0.0 { RK4_STABLE_RADIUS / rate } else { f64::INFINITY };
-        let dt = self.max_step_s.min(stable);
+        let dt = self.params.max_step_s.min(stable);
         let n = (h / dt).ceil().max(1.0);
         if !(n <= MAX_SUBSTEPS_PER_STEP) {
             return Err(ModelError(format!(
                 "communicationStepSize = {h} s would need {n:.3e} substeps of at most {dt:.3e} s \
                  (max_step = {} s, fastest aerodynamic rate {rate:.3e} 1/s); at most {MAX_SUBSTEPS_PER_STEP:.0e} \
                  are allowed per step: use a smaller communication step",
-                self.max_step_s
+                self.params.max_step_s
             )));
         }
         Ok(n as usize)
@@ -332,9 +386,9 @@ impl Model for DynamicStall {
         if let Some(x) = input(&mut self.inputs, i) {
             return Ok(*x);
         }
-        let mut max_step = self.max_step_s;
-        let mut config = self.config;
-        if let Some(x) = real_parameter(&mut config, &mut max_step, i) {
+        let mut params = self.params;
+        let mut config = self.config.clone();
+        if let Some(x) = real_parameter(&mut config, &mut params, i) {
             return Ok(*x);
         }
         let state = |k: usize| self.states[k];
@@ -366,12 +420,18 @@ impl Model for DynamicStall {
     }
 
     fn check_real(&self, i: usize, value: f64) -> ModelResult<()> {
-        let mut config = self.config;
-        let mut max_step = self.max_step_s;
-        if let Some(slot) = real_parameter(&mut config, &mut max_step, i) {
+        let mut config = self.config.clone();
+        let mut params = self.params;
+        if let Some(slot) = real_parameter(&mut config, &mut params, i) {
             *slot = value;
-            if !(max_step > 0.0) {
-                return Err(ModelError(format!("max_step = {max_step} s: must be > 0")));
+            if !(params.max_step_s > 0.0) {
+                return Err(ModelError(format!("max_step = {} s: must be > 0", params.max_step_s)));
+            }
+            if !(params.polar_lift_slope_per_rad >= 0.0) {
+                return Err(ModelError(format!(
+                    "polar_lift_slope = {} 1/rad: must be > 0, or 0 to fit it from the table",
+                    params.polar_lift_slope_per_rad
+                )));
             }
             config.validate()?;
         }
@@ -382,7 +442,7 @@ impl Model for DynamicStall {
         if let Some(slot) = input(&mut self.inputs, i) {
             *slot = value;
             self.inputs_changed();
-        } else if let Some(slot) = real_parameter(&mut self.config, &mut self.max_step_s, i) {
+        } else if let Some(slot) = real_parameter(&mut self.config, &mut self.params, i) {
             // A parameter changes the loads, not the motion.
             *slot = value;
             self.loads = None;
@@ -400,16 +460,6 @@ impl Model for DynamicStall {
             idx::SUBSTEPS => self.substeps_last_step,
             _ => return Err(ModelError(format!("no Integer variable at index {i}"))),
         })
-    }
-
-    fn check_integer(&self, i: usize, value: i32) -> ModelResult<()> {
-        if i == idx::AIRFOIL && value == idx::AIRFOIL_TABLE {
-            return Err(ModelError(
-                "airfoil = 3 (table): tabulated polars are not available in this version; use naca0012 or naca23010"
-                    .into(),
-            ));
-        }
-        Ok(())
     }
 
     fn set_integer(&mut self, i: usize, value: i32) {
@@ -461,8 +511,31 @@ impl Model for DynamicStall {
         }
     }
 
-    fn enter_initialization(&mut self, start_time: f64, _env: &Environment, log: &mut dyn Log) -> ModelResult<()> {
+    fn enter_initialization(&mut self, start_time: f64, env: &Environment, log: &mut dyn Log) -> ModelResult<()> {
         self.config.validate()?;
+        self.config.polar = None;
+        if self.config.airfoil == AirfoilKind::Table {
+            let path = resolve_polar_file(&self.polar_file, env)?;
+            let polar = Polar::read(&path).map_err(|e| ModelError(e.to_string()))?;
+            let polar = self.params.apply_lift_line(polar);
+            let l = polar.linear;
+            log.log(
+                Severity::Info,
+                &format!(
+                    "polar_file {}: {} rows, lift slope {:.5}/deg, zero-lift angle {:.3} deg, attached range \
+                     {:.2}..{:.2} deg, Cd0 {:.4}, Cm0 {:.4}",
+                    path.display(),
+                    polar.alpha_deg.len(),
+                    l.lift_slope_per_deg,
+                    l.zero_lift_deg,
+                    l.stall_lower_deg,
+                    l.stall_upper_deg,
+                    l.cd0,
+                    l.cm0
+                ),
+            );
+            self.config.polar = Some(Arc::new(polar));
+        }
         if self.config.airfoil == AirfoilKind::Naca23010 && self.config.model != ModelKind::QuasiSteady {
             log.log(
                 Severity::Info,
@@ -491,7 +564,7 @@ impl Model for DynamicStall {
                 sm.velocity.value, sm.velocity.rate
             )));
         }
-        let config = self.config;
+        let config = &self.config;
         let (m0, mm, m1) = (sm.at(0.0), sm.at(0.5 * h), sm.at(h));
         let (i0, im, i1) = (config.at_motion(&m0), config.at_motion(&mm), config.at_motion(&m1));
         let rate = i0.fastest_rate_per_s().max(im.fastest_rate_per_s()).max(i1.fastest_rate_per_s());
@@ -503,7 +576,7 @@ impl Model for DynamicStall {
             let dt = h / n as f64;
             let mut x = self.states;
             for k in 0..n {
-                x = Self::substep(&config, &sm, &x, k as f64 * dt, dt);
+                x = Self::substep(config, &sm, &x, k as f64 * dt, dt);
             }
             x
         };
@@ -559,10 +632,10 @@ impl Model for DynamicStall {
         w.i32(model_code(c.model));
         w.i32(airfoil_code(c.airfoil));
         w.bool(c.mach_from_velocity);
-        let mut config = self.config;
-        let mut max_step = self.max_step_s;
+        let mut config = self.config.clone();
+        let mut params = self.params;
         for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = real_parameter(&mut config, &mut max_step, i) {
+            if let Some(x) = real_parameter(&mut config, &mut params, i) {
                 w.f64(*x);
             }
         }
@@ -605,6 +678,18 @@ impl Model for DynamicStall {
         w.i32(self.substeps_last_step);
         w.bool(self.warned_outside_data);
         w.f64(self.time_now);
+        // The polar's rows (values only): a fresh instance restores it without the file.
+        match self.config.polar.as_deref() {
+            None => w.bool(false),
+            Some(p) => {
+                w.bool(true);
+                w.str(&p.file);
+                w.u32(p.alpha_deg.len() as u32);
+                for column in [&p.alpha_deg, &p.cl, &p.cd, &p.cm] {
+                    w.f64s(column);
+                }
+            }
+        }
     }
 
     fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
@@ -626,7 +711,7 @@ impl Model for DynamicStall {
         next.config.airfoil = airfoil_kind(airfoil);
         next.config.mach_from_velocity = r.bool()?;
         for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = real_parameter(&mut next.config, &mut next.max_step_s, i) {
+            if let Some(x) = real_parameter(&mut next.config, &mut next.params, i) {
                 *x = r.f64()?;
             }
         }
@@ -670,6 +755,21 @@ impl Model for DynamicStall {
         next.substeps_last_step = r.i32()?;
         next.warned_outside_data = r.bool()?;
         next.time_now = r.f64()?;
+        if r.bool()? {
+            let file = r.string()?;
+            let n = r.u32()? as usize;
+            if n.saturating_mul(32) > r.remaining() {
+                return Err(ModelError("serialized FMU state is truncated (polar rows)".into()));
+            }
+            let mut columns = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            for c in columns.iter_mut() {
+                r.f64s(c)?;
+            }
+            let [a, cl, cd, cm] = columns;
+            let polar = Polar::from_rows(&file, a, cl, cd, cm)
+                .map_err(|e| ModelError(format!("serialized FMU state is corrupt: {e}")))?;
+            next.config.polar = Some(Arc::new(next.params.apply_lift_line(polar)));
+        }
         r.finish()?;
         next.loads = None;
         *self = next;

@@ -516,7 +516,15 @@ impl<'a> Run<'a> {
         }
         let before = self.snapshot();
         self.host.clear();
+        let t0 = std::time::Instant::now();
         let status = self.apply(op)?;
+        if t0.elapsed().as_secs_f64() > 0.3 {
+            let mut sub = 0; let vr = self.host.try_var("substeps").map(|v| v.value_reference);
+            if let Some(vr) = vr { sub = self.host.get_int_vr(vr).1; }
+            let mut odd = Vec::new();
+            for v in &self.reals { if matches!(v.causality, Causality::Parameter | Causality::Input) { let x = self.host.get_real_vr(v.value_reference).1; let s0 = start_real(v); if (x - s0).abs() > 0.6 * s0.abs().max(0.3) { odd.push(format!("{}={x:.3e}", v.name)); } } }
+            eprintln!("SLOW {:.2}s {op:?} -> {status:?} substeps {sub} {odd:?}", t0.elapsed().as_secs_f64());
+        }
         self.calls += 1;
         let internal = self.host.internal_errors();
         if !internal.is_empty() {

@@ -11,12 +11,20 @@ them in one of two couplings:
   ``tolerance`` restores the states (fmi2SetFMUstate) and repeats the step with the new
   interface values, up to ``max_iterations``. The iterations are counted per step.
 
-Inputs within a step: with ``interpolation="linear"`` the master gives each interpolated
-connection a first derivative (fmi2SetRealInputDerivatives, order 1) when the target FMU
-declares ``canInterpolateInputs``: in the implicit coupling the slope towards the current
-iterate of the end value (a linear interpolation that converges to the trapezoidal
-coupling), in the explicit coupling the slope of the last two communication points (an
-extrapolation). ``interpolation="hold"`` holds every input over the step.
+Inputs within a step, per connection (``within_step``), when the master's
+``interpolation`` is "linear" (with "hold" every input is held at its value at t):
+
+* ``"slope"`` (default): the value at t and a first derivative (fmi2SetRealInputDerivatives,
+  order 1) when the target FMU declares ``canInterpolateInputs`` (else held): the slope
+  towards the end value — in the implicit coupling its current iterate (a linear
+  interpolation), in the explicit coupling extrapolated from the last two points;
+* ``"mean"``: the input is set, for the step, to the mean of its values at t and t + H (the
+  end value as above; a connection fed only by time signals gets its exact end value). For
+  an input an FMU holds over its step — such as an acceleration that it integrates with the
+  value and rate at t — this is the midpoint rule: second order instead of first;
+* ``"hold"``: the value at t.
+
+After each step the exchange sets the instantaneous values at t + H again.
 
 A connection sets a target input to ``offset + Σ gain·source``, where a source is an output
 (``"fmu.variable"``) or a function of time (an external signal, such as a prescribed pitch).
@@ -39,8 +47,12 @@ from typing import Callable, Iterable, Sequence, Union
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
+    fmi2Integer,
+    fmi2Real,
+    fmi2ValueReference,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -64,7 +76,10 @@ def _log(component_environment, instance_name, status, category, message):
     name = instance_name.decode("utf-8", "replace") if instance_name else ""
     text = message.decode("utf-8", "replace") if message else ""
     cat = category.decode("utf-8", "replace") if category else ""
-    _messages.setdefault(name, []).append((int(status), cat, text))
+    kept = _messages.setdefault(name, [])
+    kept.append((int(status), cat, text))
+    if len(kept) > 200:  # the last messages are what a failure report needs
+        del kept[:100]
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_log)
@@ -113,16 +128,15 @@ class Connection:
     """``target = offset + Σ gain·source`` for one Real input ``"fmu.variable"``.
 
     ``terms`` are ``(gain, source)`` pairs; a source is ``"fmu.variable"`` (an output) or a
-    function of time. ``interpolate``: give this input a slope within a step when the
-    coupling's interpolation is linear and the target FMU can interpolate inputs."""
+    function of time. ``within_step``: "slope", "mean" or "hold" (see the module doc)."""
 
     target: str
     terms: list = field(default_factory=list)
     offset: float = 0.0
-    interpolate: bool = True
+    within_step: str = "slope"
 
 
-def connect(target: str, *terms, offset: float = 0.0, interpolate: bool = True) -> Connection:
+def connect(target: str, *terms, offset: float = 0.0, within_step: str = "slope") -> Connection:
     """A connection from terms given as a source (gain 1) or as ``(gain, source)``."""
     pairs = []
     for term in terms:
@@ -131,7 +145,9 @@ def connect(target: str, *terms, offset: float = 0.0, interpolate: bool = True) 
             pairs.append((float(gain), source))
         else:
             pairs.append((1.0, term))
-    return Connection(target, pairs, float(offset), interpolate)
+    if within_step not in ("slope", "mean", "hold"):
+        raise CoSimulationError(f"{target}: within_step {within_step!r}: 'slope', 'mean' or 'hold'")
+    return Connection(target, pairs, float(offset), within_step)
 
 
 @dataclass
@@ -172,7 +188,10 @@ def _split(ref: str) -> tuple[str, str]:
 
 
 class _Slave:
-    """One instantiated FMU with name-based access."""
+    """One instantiated FMU with name-based access, and a fast path for the per-step
+    exchange: fmi2GetReal/fmi2SetReal/fmi2SetRealInputDerivatives/fmi2DoStep called on
+    preallocated ctypes arrays through the library fmpy loaded (fmpy's list-based wrappers
+    cost more than the FMUs' own work here)."""
 
     def __init__(self, spec: Fmu, workdir: str):
         self.spec = spec
@@ -197,9 +216,15 @@ class _Slave:
             instanceName=self.instance_name,
         )
         self.callbacks = _callbacks()
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
-        self.fmu.setDebugLogging(True, ["logStatusWarning", "logStatusError", "logStatusFatal"])
+        # loggingOn = false: only the status categories (warning, discard, error, fatal) log.
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=False)
         self.alive = True
+        self.component = self.fmu.component
+        dll = self.fmu.dll
+        self._get_real = dll.fmi2GetReal
+        self._set_real = dll.fmi2SetReal
+        self._set_derivatives = dll.fmi2SetRealInputDerivatives
+        self._do_step = dll.fmi2DoStep
 
     def vr(self, name: str) -> int:
         v = self.vars.get(name)
@@ -227,6 +252,23 @@ class _Slave:
         else:
             raise CoSimulationError(f"{self.spec.name}.{name}: unsupported type {v.type}")
 
+    def _check(self, function: str, status: int):
+        if status > 1:
+            raise FMICallException(function=f"{self.spec.name}: {function}", status=status)
+
+    def get(self, vrs, values) -> None:
+        """fmi2GetReal into a preallocated array."""
+        self._check("fmi2GetReal", self._get_real(self.component, vrs, len(vrs), values))
+
+    def set(self, vrs, values) -> None:
+        self._check("fmi2SetReal", self._set_real(self.component, vrs, len(vrs), values))
+
+    def set_derivatives(self, vrs, orders, values) -> None:
+        self._check("fmi2SetRealInputDerivatives", self._set_derivatives(self.component, vrs, len(vrs), orders, values))
+
+    def do_step(self, t: float, h: float) -> None:
+        self._check("fmi2DoStep", self._do_step(self.component, t, h, 0))
+
     def messages(self, min_status: int = 2) -> list[str]:
         return [f"[{STATUS_NAMES[s] if 0 <= s < 6 else s}] {t}" for s, _, t in _messages.get(self.instance_name, [])
                 if s >= min_status]
@@ -244,6 +286,43 @@ class _Slave:
         except Exception:
             pass
         _messages.pop(self.instance_name, None)
+
+
+class _Read:
+    """Outputs of one source FMU read in one call into a preallocated array."""
+
+    def __init__(self, slave: _Slave, vrs: list[int]):
+        self.slave = slave
+        self.vrs = (fmi2ValueReference * len(vrs))(*vrs)
+        self.values = (fmi2Real * len(vrs))()
+
+
+class _Target:
+    """The connections into one FMU: how each value is formed, and the arrays to set them."""
+
+    def __init__(self, slave: _Slave, conns: list, vrs: list[int], terms: list, sloped: list[int],
+                 averaged: list[int]):
+        self.slave = slave
+        self.conns = conns
+        self.vrs = (fmi2ValueReference * len(vrs))(*vrs)
+        self.values = (fmi2Real * len(vrs))()
+        #: per connection: (offset, [(gain, read index, position) or (gain, signal, None)])
+        self.terms = terms
+        #: connections given a slope within a step, and those set to their mean over it
+        self.sloped = sloped
+        self.averaged = averaged
+        #: averaged connections fed by time signals only (their end value is exact)
+        self.signal_only = [i for i in averaged if all(pos is None for _, _, pos in terms[i][1])]
+        n = len(sloped)
+        self.derivative_vrs = (fmi2ValueReference * n)(*[vrs[i] for i in sloped])
+        self.derivative_orders = (fmi2Integer * n)(*([1] * n))
+        self.derivative_values = (fmi2Real * n)()
+        self.mean_vrs = (fmi2ValueReference * len(averaged))(*[vrs[i] for i in averaged])
+        self.mean_values = (fmi2Real * len(averaged))()
+
+    def signal_value(self, i: int, t: float) -> float:
+        offset, ts = self.terms[i]
+        return offset + sum(gain * k(t) for gain, k, _ in ts)
 
 
 class CoSimulation:
@@ -300,44 +379,68 @@ class CoSimulation:
         self.slaves = {}
         for spec in self.specs:
             self.slaves[spec.name] = _Slave(spec, workdir)
-        # Per target FMU, in sweep order: its connections, with value references resolved.
-        self.plan = []
+        # The sweep: per target FMU in `order`, its connections with references resolved.
+        # Interface values are one flat vector, target by target, connection by connection.
+        self.targets = []
+        self.reads = []
+        read_index = {}
         for name in self.order:
             conns = [c for c in self.connections if _split(c.target)[0] == name]
             if not conns:
                 continue
             target = self.slaves[name]
-            target_vrs = [target.vr(_split(c.target)[1]) for c in conns]
             for c in conns:
-                v = target.vars[_split(c.target)[1]]
-                if v.type != "Real" or v.causality != "input":
+                v = target.vars.get(_split(c.target)[1])
+                if v is None or v.type != "Real" or v.causality != "input":
                     raise CoSimulationError(f"{c.target} is not a Real input")
-            sources: dict[str, list[str]] = {}
+            # Outputs this target needs, grouped by source FMU (read once per sweep step).
+            wanted: dict[str, list[str]] = {}
             for c in conns:
-                for _, s in c.terms:
-                    if isinstance(s, str):
-                        f, var = _split(s)
+                for _, src in c.terms:
+                    if isinstance(src, str):
+                        f, var = _split(src)
                         self.slaves[f].vr(var)
-                        if var not in sources.setdefault(f, []):
-                            sources[f].append(var)
-            reads = [(f, [self.slaves[f].vr(v) for v in vs], vs) for f, vs in sources.items()]
-            interp = [i for i, c in enumerate(conns) if c.interpolate and target.can_interpolate]
-            self.plan.append((name, conns, target_vrs, reads, interp))
-        self.record_plan = {}
-        for ref in self.record:
-            f, var = _split(ref)
-            self.record_plan.setdefault(f, []).append((ref, self.slaves[f].vr(var)))
-        self.limit_plan = []
-        for ref, bound in self.limits.items():
-            f, var = _split(ref)
-            self.limit_plan.append((ref, f, self.slaves[f].vr(var), float(bound)))
+                        if var not in wanted.setdefault(f, []):
+                            wanted[f].append(var)
+            reads = []
+            for f, vars_ in wanted.items():
+                r = _Read(self.slaves[f], [self.slaves[f].vr(v) for v in vars_])
+                reads.append((r, {v: i for i, v in enumerate(vars_)}))
+            terms = []
+            for c in conns:
+                ts = []
+                for gain, src in c.terms:
+                    if isinstance(src, str):
+                        f, var = _split(src)
+                        k = next(j for j, (r, _) in enumerate(reads) if r.slave is self.slaves[f])
+                        ts.append((gain, k, reads[k][1][var]))
+                    else:
+                        ts.append((gain, src, None))
+                terms.append((c.offset, ts))
+            linear = self.interpolation == "linear"
+            sloped = [i for i, c in enumerate(conns) if linear and c.within_step == "slope" and target.can_interpolate]
+            averaged = [i for i, c in enumerate(conns) if linear and c.within_step == "mean"]
+            self.targets.append((_Target(target, conns, [target.vr(_split(c.target)[1]) for c in conns], terms,
+                                         sloped, averaged), [r for r, _ in reads]))
+        self.n_interface = sum(len(t.conns) for t, _ in self.targets)
+        self.interface_names = [c.target for t, _ in self.targets for c in t.conns]
+        self.record_reads = []
+        for f in self.slaves:
+            refs = [ref for ref in self.record if _split(ref)[0] == f]
+            if refs:
+                self.record_reads.append((refs, _Read(self.slaves[f], [self.slaves[f].vr(_split(r)[1]) for r in refs])))
+        self.limit_reads = []
+        for f in self.slaves:
+            refs = [ref for ref in self.limits if _split(ref)[0] == f]
+            if refs:
+                self.limit_reads.append((refs, [self.limits[r] for r in refs],
+                                         _Read(self.slaves[f], [self.slaves[f].vr(_split(r)[1]) for r in refs])))
         if self.coupling == "implicit":
             for s in self.slaves.values():
                 if not s.can_save_state:
-                    raise CoSimulationError(
-                        f"{s.spec.name}: the implicit coupling needs canGetAndSetFMUstate")
+                    raise CoSimulationError(f"{s.spec.name}: the implicit coupling needs canGetAndSetFMUstate")
 
-    def _initialize(self):
+    def _initialize(self) -> np.ndarray:
         for spec in self.specs:
             s = self.slaves[spec.name]
             s.fmu.setupExperiment(startTime=self.start_time)
@@ -345,159 +448,179 @@ class CoSimulation:
                 s.set_parameter(k, v)
             s.fmu.enterInitializationMode()
         # The interface at the start time: sweep until it stops changing (algebraic loops).
-        previous = None
-        sweeps = 0
-        for sweeps in range(1, 101):
-            values = self._sweep(self.start_time)
-            if previous is None:
-                self.peaks = [[abs(x) for x in xs] for xs in values]
-            self._update_peaks(values)
-            if previous is not None and self._change(previous, values) <= self.tolerance:
+        values = self._sweep(self.start_time)
+        self.peaks = np.abs(values)
+        sweeps = 1
+        for sweeps in range(2, 101):
+            again = self._sweep(self.start_time)
+            self._update_peaks(again)
+            change = self._change(values, again)
+            values = again
+            if change <= 0.1 * self.tolerance:
                 break
-            previous = values
         self.initial_sweeps = sweeps
         for spec in self.specs:
             self.slaves[spec.name].fmu.exitInitializationMode()
-        # Outputs after initialization can differ (e.g. FMUs that reset on exit): one more sweep.
+        # Outputs after initialization can differ (an FMU may reset on exit): one more sweep.
         return self._sweep(self.start_time)
 
     # ------------------------------------------------------------------ exchange
 
-    def _sweep(self, t: float) -> list:
-        """Sets every connected input in sweep order from the current outputs; returns the
-        values set, per plan entry."""
-        out = []
-        for name, conns, target_vrs, reads, _ in self.plan:
-            current = {}
-            for f, vrs, vars_ in reads:
-                got = self.slaves[f].fmu.getReal(vrs)
-                for var, x in zip(vars_, got):
-                    current[f"{f}.{var}"] = x
-            values = []
-            for c in conns:
-                x = c.offset
-                for gain, s in c.terms:
-                    x += gain * (current[s] if isinstance(s, str) else s(t))
-                values.append(x)
-            for c, x in zip(conns, values):
+    def _sweep(self, t: float) -> np.ndarray:
+        """Sets every connected input in sweep order from the outputs as they are at that
+        moment; returns the interface values set (flat)."""
+        out = np.empty(self.n_interface)
+        n = 0
+        for target, reads in self.targets:
+            for r in reads:
+                r.slave.get(r.vrs, r.values)
+            vals = target.values
+            for i, (offset, ts) in enumerate(target.terms):
+                x = offset
+                for gain, k, pos in ts:
+                    x += gain * (reads[k].values[pos] if pos is not None else k(t))
                 if not math.isfinite(x):
-                    raise _Diverged(f"{c.target} = {x} at t = {t} s (not finite)")
-            self.slaves[name].fmu.setReal(target_vrs, values)
-            out.append(values)
+                    raise _Diverged(f"{target.conns[i].target} = {x} at t = {t:.6g} s (not finite)")
+                vals[i] = x
+                out[n] = x
+                n += 1
+            target.slave.set(target.vrs, vals)
         return out
 
-    def _set_slopes(self, start: list, end: list | None):
-        """Input derivatives of order 1 for the interpolated connections: (end − start)/H."""
-        if self.interpolation != "linear" or end is None:
-            return
-        for (name, conns, target_vrs, _, interp), u0, u1 in zip(self.plan, start, end):
-            if not interp:
-                continue
-            vrs = [target_vrs[i] for i in interp]
-            slopes = [(u1[i] - u0[i]) / self.step for i in interp]
-            self.slaves[name].fmu.setRealInputDerivatives(vrs, [1] * len(vrs), slopes)
+    def _prepare_step(self, t: float, start: np.ndarray, end: np.ndarray):
+        """The inputs for the step from t: slopes (end − start)/H for the "slope" connections
+        (fmi2SetRealInputDerivatives), the means (start + end)/2 for the "mean" ones."""
+        n = 0
+        for target, _ in self.targets:
+            if target.sloped:
+                for j, i in enumerate(target.sloped):
+                    target.derivative_values[j] = (end[n + i] - start[n + i]) / self.step
+                target.slave.set_derivatives(target.derivative_vrs, target.derivative_orders, target.derivative_values)
+            if target.averaged:
+                for j, i in enumerate(target.averaged):
+                    if i in target.signal_only:
+                        target.mean_values[j] = 0.5 * (start[n + i] + target.signal_value(i, t + self.step))
+                    else:
+                        target.mean_values[j] = 0.5 * (start[n + i] + end[n + i])
+                target.slave.set(target.mean_vrs, target.mean_values)
+            n += len(target.conns)
 
-    def _change(self, a: list, b: list) -> float:
-        """Largest relative change between two sets of interface values."""
-        worst = 0.0
-        for k, (xa, xb) in enumerate(zip(a, b)):
-            for i, (p, q) in enumerate(zip(xa, xb)):
-                scale = max(abs(q), 1e-3 * self.peaks[k][i], 1e-300)
-                worst = max(worst, abs(q - p) / scale)
-        return worst
+    def _scales(self, values: np.ndarray) -> np.ndarray:
+        """Per interface value: its magnitude, but at least 1e-3 of its peak so far (so that a
+        value passing through zero is judged against its size), 1 where both are 0."""
+        s = np.maximum(np.abs(values), 1e-3 * self.peaks)
+        s[s == 0] = 1.0
+        return s
 
-    def _update_peaks(self, values: list):
-        for k, xs in enumerate(values):
-            for i, x in enumerate(xs):
-                if abs(x) > self.peaks[k][i]:
-                    self.peaks[k][i] = abs(x)
+    def _change(self, a: np.ndarray, b: np.ndarray) -> float:
+        """Largest relative change between two interface vectors (see `_scales`)."""
+        return float(np.max(np.abs(b - a) / self._scales(b))) if len(b) else 0.0
+
+    def _update_peaks(self, values: np.ndarray):
+        np.maximum(self.peaks, np.abs(values), out=self.peaks)
 
     def _record(self, t: float, rows: dict):
-        got = {f: self.slaves[f].fmu.getReal([vr for _, vr in items]) for f, items in self.record_plan.items()}
+        got = []
+        for refs, r in self.record_reads:
+            r.slave.get(r.vrs, r.values)
+            got.append((refs, list(r.values)))
         rows["time"].append(t)
-        for f, items in self.record_plan.items():
-            for (ref, _), x in zip(items, got[f]):
+        for refs, vals in got:
+            for ref, x in zip(refs, vals):
                 rows[ref].append(x)
 
     def _check_limits(self, t: float):
-        for ref, f, vr, bound in self.limit_plan:
-            x = self.slaves[f].fmu.getReal([vr])[0]
-            if not math.isfinite(x):
-                raise _Diverged(f"{ref} = {x} at t = {t:.6g} s (not finite)")
-            if abs(x) > bound:
-                raise _Diverged(f"|{ref}| = {abs(x):.6g} exceeds its bound {bound:g} at t = {t:.6g} s")
+        for refs, bounds, r in self.limit_reads:
+            r.slave.get(r.vrs, r.values)
+            for ref, bound, x in zip(refs, bounds, r.values):
+                if not math.isfinite(x):
+                    raise _Diverged(f"{ref} = {x} at t = {t:.6g} s (not finite)")
+                if abs(x) > bound:
+                    raise _Diverged(f"|{ref}| = {abs(x):.6g} exceeds its bound {bound:g} at t = {t:.6g} s")
 
     # ------------------------------------------------------------------ stepping
 
     def _step_all(self, t: float):
         for name in self.order:
-            self.slaves[name].fmu.doStep(t, self.step)
+            self.slaves[name].do_step(t, self.step)
 
-    def _explicit_step(self, t: float, u_now: list, u_before: list | None) -> tuple[list, int, float]:
+    def _explicit_step(self, t: float, u_now: np.ndarray, u_before: np.ndarray | None):
         if u_before is not None:
-            # Extrapolation: the slope of the last two communication points.
-            self._set_slopes(u_before, u_now)
+            # Extrapolation of the end values from the last two communication points.
+            self._prepare_step(t, u_now, 2 * u_now - u_before)
         self._step_all(t)
+        self.sweeps += 1
         return self._sweep(t + self.step), 1, 0.0
 
-    def _solve_loop(self, t: float) -> tuple[list, int]:
-        """Sweeps at one communication point until the interface values stop changing
-        (algebraic loops through direct feedthrough), at most `max_iterations` sweeps."""
-        values = self._sweep(t)
-        for sweeps in range(2, self.max_iterations + 1):
+    def _solve_loop(self, t: float, values: np.ndarray) -> tuple[np.ndarray, int]:
+        """Sweeps at one communication point, from the interface `values` just set, until no
+        value changes by more than the tolerance (algebraic loops through direct
+        feedthrough), at most `max_iterations` sweeps. Setting inputs and reading outputs
+        repeatedly at one communication point is what FMI 2.0 allows for exactly this."""
+        sweeps = 0
+        for sweeps in range(1, self.max_iterations + 1):
             again = self._sweep(t)
             change = self._change(values, again)
             values = again
-            if change <= 0.1 * self.tolerance:
-                return values, sweeps
-        return values, self.max_iterations
+            if change <= self.tolerance:
+                break
+        return values, sweeps
 
-    def _scales(self, values: list) -> np.ndarray:
-        """Per interface value, the scale of `_change` at `values` (1 where everything is 0)."""
-        flat = [max(abs(x), 1e-3 * p) for xs, ps in zip(values, self.peaks) for x, p in zip(xs, ps)]
-        return np.asarray([s if s > 0 else 1.0 for s in flat])
+    def _feedback(self) -> np.ndarray:
+        """Indices of the interface values whose end value enters a step: the "slope" and
+        "mean" connections (except those fed by signals only, whose end value is exact)."""
+        idx, n = [], 0
+        for target, _ in self.targets:
+            idx += [n + i for i in sorted(set(target.sloped) | (set(target.averaged) - set(target.signal_only)))]
+            n += len(target.conns)
+        return np.asarray(idx, dtype=int)
 
-    @staticmethod
-    def _flat(values: list) -> np.ndarray:
-        return np.asarray([x for xs in values for x in xs], dtype=float)
-
-    def _implicit_step(self, t: float, u_now: list, u_before: list | None) -> tuple[list, int, float]:
-        """Fixed-point iteration on the interface values at t + H with Aitken's dynamic
-        relaxation (the standard accelerator of partitioned coupling): each iteration
-        restores the states, steps with the slopes towards the current guess, solves the
-        loop at t + H, and relaxes the guess towards the result."""
+    def _implicit_step(self, t: float, u_now: np.ndarray, u_before: np.ndarray | None):
+        """Iteration on the interface values at t + H. Each iteration restores the states,
+        steps with the inputs formed from the current guess of the end values (the "slope" and
+        "mean" connections: the only end values that enter a step), and exchanges at t + H. The guess is
+        updated by the interface quasi-Newton method IQN-ILS (Degroote et al. 2009: a least-
+        squares Jacobian of the residual from the iterations so far; for a linear interface
+        of n values it is exact after n + 1 iterations), starting from plain fixed-point
+        iteration. When those values agree with the exchanged ones to the tolerance, sweeps at t + H settle the remaining values (the algebraic loop closes
+        through the same iteration: direct-feedthrough outputs see the guessed end inputs).
+        With nothing interpolated (hold) one step and the sweeps suffice."""
         saved = {name: s.fmu.getFMUstate() for name, s in self.slaves.items()}
         try:
+            fb = self.feedback
             # Predictor for the end values: linear extrapolation (hold at the first step).
-            if u_before is None:
-                guess = [list(x) for x in u_now]
-            else:
-                guess = [[2 * a - b for a, b in zip(xa, xb)] for xa, xb in zip(u_now, u_before)]
+            guess = u_now.copy() if u_before is None else 2 * u_now - u_before
+            scales = self._scales(u_now)[fb]
+            x = guess[fb] / scales
+            xs_tilde, residuals = [], []
             change = math.inf
-            relaxation = 1.0
-            residual_before = None
-            scales = None
             for k in range(1, self.max_iterations + 1):
                 if k > 1:
                     for name, s in self.slaves.items():
                         s.fmu.setFMUstate(saved[name])
-                self._set_slopes(u_now, guess)
+                guess[fb] = x * scales
+                self._prepare_step(t, u_now, guess)
                 self._step_all(t)
-                end, sweeps = self._solve_loop(t + self.step)
-                self.sweeps += sweeps
-                change = self._change(guess, end)
+                end = self._sweep(t + self.step)
+                self.sweeps += 1
+                x_tilde = end[fb] / scales
+                residual = x_tilde - x
+                change = float(np.max(np.abs(residual))) if len(fb) else 0.0
                 if change <= self.tolerance:
-                    return end, k, change
-                if scales is None:
-                    scales = self._scales(end)
-                residual = (self._flat(end) - self._flat(guess)) / scales
-                if residual_before is not None:
-                    d = residual - residual_before
-                    dd = float(d @ d)
-                    if dd > 0:
-                        relaxation = -relaxation * float(residual_before @ d) / dd
-                residual_before = residual
-                guess = [[g + relaxation * (e - g) for g, e in zip(xg, xe)] for xg, xe in zip(guess, end)]
+                    # Settle the values that do not enter the step (and loops among them).
+                    settled, sweeps = self._solve_loop(t + self.step, end)
+                    self.sweeps += sweeps
+                    return settled, k, max(change, self._change(end, settled))
+                if residuals:
+                    d_r = np.stack([residual - r for r in residuals], axis=1)
+                    d_x = np.stack([x_tilde - xt for xt in xs_tilde], axis=1)
+                    c, *_ = np.linalg.lstsq(d_r, -residual, rcond=None)
+                    step = d_x @ c + residual
+                else:
+                    step = residual
+                xs_tilde.append(x_tilde)
+                residuals.append(residual)
+                x = x + step
             return end, -self.max_iterations, change
         finally:
             for name, s in self.slaves.items():
@@ -531,6 +654,7 @@ class CoSimulation:
             try:
                 u_now = self._initialize()
                 self._update_peaks(u_now)
+                self.feedback = self._feedback()
                 self._check_limits(t)
                 self._record(t, rows)
                 u_before = None
@@ -552,7 +676,7 @@ class CoSimulation:
                 diverged_at, reason = t, str(e)
             except CoSimulationError:
                 raise
-            except Exception as e:  # an FMI error (fmpy raises), or anything the FMUs refused
+            except Exception as e:  # an FMI error, or anything the FMUs refused
                 detail = "; ".join(m for s in self.slaves.values() for m in s.messages()[-3:])
                 diverged_at, reason = t, f"{type(e).__name__}: {e}" + (f" — {detail}" if detail else "")
         finally:

@@ -7,7 +7,7 @@
 //! its θmax value beyond θmax = 25 deg, where its power law stops being defined.
 
 use super::coefficients::MachFactors;
-use super::AirfoilKind;
+use super::{AeroConfig, AirfoilKind};
 
 /// Eq. A5: NACA 0012 linear (zero-lift) drag coefficient Cd0 = CdL.
 pub const NACA0012_DRAG_LINEAR: f64 = 0.008;
@@ -65,8 +65,17 @@ pub struct StaticAirfoil {
     pub moment_slope_per_deg: f64,
     /// CdL: Cd0 (Eq. A5) or the documented 23010 constant.
     pub drag_linear: f64,
-    /// Static stall angle θd (deg): 15(1 − M²) below Eq. A2, or the 23010 limit.
+    /// Static stall angle θd (deg): 15(1 − M²) below Eq. A2, or the 23010 limit; for a
+    /// table, the upper end of its attached range.
     pub stall_angle_deg: f64,
+    /// The lower end of the attached range (deg): −θd for the symmetric data.
+    pub stall_lower_deg: f64,
+    /// Zero-lift angle α0 (deg) of CzL = slope (α − α0): 0 except for tables.
+    pub zero_lift_deg: f64,
+    /// CmL at α0: 0 except for tables.
+    pub moment_at_zero_lift: f64,
+    /// The angles the data cover (deg): everything for the analytic data.
+    pub data_range_deg: (f64, f64),
     /// Eq. A2: p1 = 0.1 M⁴.
     lift_post_stall_slope_per_deg: f64,
     /// Eq. A2: c1 = 0.7(1 − M).
@@ -105,6 +114,10 @@ impl StaticAirfoil {
                     drag_linear: NACA0012_DRAG_LINEAR,
                     // Below Eq. A2: θd = 15 (1 − M²).
                     stall_angle_deg: 15.0 * one_minus_m2,
+                    stall_lower_deg: -15.0 * one_minus_m2,
+                    zero_lift_deg: 0.0,
+                    moment_at_zero_lift: 0.0,
+                    data_range_deg: (f64::NEG_INFINITY, f64::INFINITY),
                     lift_post_stall_slope_per_deg: 0.1 * m4,
                     lift_stall_scale: 0.7 * (1.0 - mach),
                     lift_stall_rate_per_deg: -0.5 + (1.5 - mach) * m2,
@@ -118,37 +131,91 @@ impl StaticAirfoil {
                 moment_slope_per_deg: NACA23010_MOMENT_SLOPE_PER_DEG,
                 drag_linear: NACA23010_DRAG_LINEAR,
                 stall_angle_deg: NACA23010_ATTACHED_LIMIT_DEG,
+                stall_lower_deg: -NACA23010_ATTACHED_LIMIT_DEG,
+                zero_lift_deg: 0.0,
+                moment_at_zero_lift: 0.0,
+                data_range_deg: (-NACA23010_ATTACHED_LIMIT_DEG, NACA23010_ATTACHED_LIMIT_DEG),
                 lift_post_stall_slope_per_deg: 0.0,
                 lift_stall_scale: 0.0,
                 lift_stall_rate_per_deg: 0.0,
             },
+            // Without its polar (not loaded yet) a table has no data: zero everything;
+            // `AeroConfig::validate` refuses that configuration.
+            AirfoilKind::Table => Self::from_table(None, mach),
         }
     }
 
-    /// CzL, CmL, CdL at effective angle `alpha_deg` (Eqs. A1, A3, A5 or A7, A8).
+    /// The constants of the airfoil `cfg` describes, at the Mach number of `f`.
+    #[inline]
+    pub fn for_config(cfg: &AeroConfig, f: &MachFactors) -> Self {
+        match cfg.airfoil {
+            AirfoilKind::Table => Self::from_table(cfg.polar.as_deref(), f.mach),
+            kind => Self::from_factors(kind, f),
+        }
+    }
+
+    /// A tabulated polar's linear parts (one Mach number: the table's; see docs/polars.md).
+    fn from_table(polar: Option<&crate::polar::Polar>, mach: f64) -> Self {
+        let (slope, alpha0, upper, lower, cd0, cm0, cm_slope, range) = match polar {
+            Some(p) => {
+                let l = &p.linear;
+                let n = p.alpha_deg.len();
+                (
+                    l.lift_slope_per_deg,
+                    l.zero_lift_deg,
+                    l.stall_upper_deg,
+                    l.stall_lower_deg,
+                    l.cd0,
+                    l.cm0,
+                    l.cm_slope_per_deg,
+                    (p.alpha_deg[0], p.alpha_deg[n - 1]),
+                )
+            }
+            None => (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0)),
+        };
+        Self {
+            kind: AirfoilKind::Table,
+            mach,
+            lift_slope_per_deg: slope,
+            lift_slope_per_deg_dmach: 0.0,
+            moment_slope_per_deg: cm_slope,
+            drag_linear: cd0,
+            stall_angle_deg: upper,
+            stall_lower_deg: lower,
+            zero_lift_deg: alpha0,
+            moment_at_zero_lift: cm0,
+            data_range_deg: range,
+            lift_post_stall_slope_per_deg: 0.0,
+            lift_stall_scale: 0.0,
+            lift_stall_rate_per_deg: 0.0,
+        }
+    }
+
+    /// CzL, CmL, CdL at effective angle `alpha_deg` (Eqs. A1, A3, A5 or A7, A8; for a
+    /// table, its fitted lines through the zero-lift angle).
     #[inline]
     pub fn linear(&self, alpha_deg: f64) -> LinearCoefficients {
+        let from_zero_lift = alpha_deg - self.zero_lift_deg;
         LinearCoefficients {
-            lift: self.lift_slope_per_deg * alpha_deg,
-            moment: self.moment_slope_per_deg * alpha_deg,
+            lift: self.lift_slope_per_deg * from_zero_lift,
+            moment: self.moment_at_zero_lift + self.moment_slope_per_deg * from_zero_lift,
             drag: self.drag_linear,
         }
     }
 
-    /// `stalled`: |α_eff| at or beyond the static stall angle θd(M).
+    /// `stalled`: α_eff at or beyond the static stall angles (|α_eff| ≥ θd(M) for the
+    /// symmetric data).
     #[inline]
     pub fn is_stalled(&self, alpha_deg: f64) -> bool {
-        alpha_deg.abs() >= self.stall_angle_deg
+        alpha_deg >= self.stall_angle_deg || alpha_deg <= self.stall_lower_deg
     }
 
-    /// true where the data are used outside the range where they are credible:
-    /// the NACA 23010 linear data past [`NACA23010_ATTACHED_LIMIT_DEG`].
+    /// true where the data are used outside the range where they are credible: the
+    /// NACA 23010 linear data past [`NACA23010_ATTACHED_LIMIT_DEG`], a table beyond its
+    /// angles (where it is clamped).
     #[inline]
     pub fn outside_credible_range(&self, alpha_deg: f64) -> bool {
-        match self.kind {
-            AirfoilKind::Naca0012 => false,
-            AirfoilKind::Naca23010 => alpha_deg.abs() > NACA23010_ATTACHED_LIMIT_DEG,
-        }
+        alpha_deg < self.data_range_deg.0 || alpha_deg > self.data_range_deg.1
     }
 
     /// ΔCz, ΔCm, ΔCd at effective angle `alpha_deg` (Eqs. A2, A4, A6; zero below θd and

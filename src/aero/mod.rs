@@ -36,6 +36,8 @@ pub enum AirfoilKind {
     Naca0012,
     /// Appendix II: linear data, attached flow only.
     Naca23010,
+    /// A tabulated static polar ([`crate::polar::Polar`], in [`AeroConfig::polar`]).
+    Table,
 }
 
 /// The ONERA stall coefficients (names as in the paper; defaults: Section III.A).
@@ -108,7 +110,7 @@ impl Default for LiftDeficiency {
 }
 
 /// Everything fixed or tunable that the aerodynamics needs. SI units.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct AeroConfig {
     pub model: ModelKind,
     pub airfoil: AirfoilKind,
@@ -121,6 +123,8 @@ pub struct AeroConfig {
     pub mach_number: f64,
     pub onera: OneraCoefficients,
     pub lift_deficiency: LiftDeficiency,
+    /// The static polar of `airfoil = Table` (shared, read-only; None otherwise).
+    pub polar: Option<std::sync::Arc<crate::polar::Polar>>,
 }
 
 impl Default for AeroConfig {
@@ -136,6 +140,7 @@ impl Default for AeroConfig {
             mach_number: 0.3,
             onera: OneraCoefficients::default(),
             lift_deficiency: LiftDeficiency::default(),
+            polar: None,
         }
     }
 }

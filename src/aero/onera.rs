@@ -7,7 +7,7 @@
 
 use super::airfoil::{StallDeltas, StaticAirfoil};
 use super::coefficients::{largest_root_modulus, LoadCoefficients, MachFactors, StallCoefficients, StateCoefficients};
-use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion};
+use super::{state, AeroConfig, AeroState, AirfoilKind, Loads, ModelKind, Motion};
 
 /// Degrees per radian: the single SI → degree factor of the ONERA equations.
 pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
@@ -91,15 +91,25 @@ impl OneraInstant {
         let k = OneraKinematics::from_motion(cfg.semichord_m, m);
         let mach = cfg.mach(m);
         let mach_factors = MachFactors::new(mach);
-        let airfoil = StaticAirfoil::from_factors(cfg.airfoil, &mach_factors);
-        let deltas = airfoil.stall_deltas(k.alpha_eff_deg);
+        let airfoil = StaticAirfoil::for_config(cfg, &mach_factors);
+        let deltas = match (cfg.airfoil, cfg.polar.as_deref()) {
+            (AirfoilKind::Table, Some(polar)) => {
+                let d = polar.deviations(k.alpha_eff_deg);
+                StallDeltas { lift: d.delta_cz, moment: d.delta_cm, drag: d.delta_cd }
+            }
+            _ => airfoil.stall_deltas(k.alpha_eff_deg),
+        };
+        // Angles measured from zero lift (α0 = 0 except for cambered tables): the
+        // circulatory lift responds to W0 − V α0 and its rate Ẇ0 − V̇ α0.
+        let w0_from_zero_lift_degmps = k.w0_degmps - k.v_mps * airfoil.zero_lift_deg;
+        let w0_rate_from_zero_lift_degmps2 = k.w0_rate_degmps2 - m.velocity_rate_mps2 * airfoil.zero_lift_deg;
         let stall = StallCoefficients::new(&cfg.onera, deltas.lift, k.alpha_eff_deg);
         let c = StateCoefficients::from_factors(&mach_factors);
         let omega = k.v_over_b_per_s;
         let omega2 = omega * omega;
         let slope = airfoil.lift_slope_per_deg;
         // u = ∂CzL/∂θ W0 + σ W1: the quasi-steady circulation Γ1 tends to (m/s).
-        let quasi_steady_input = slope * k.w0_degmps + c.sigma_per_deg * k.w1_degmps;
+        let quasi_steady_input = slope * w0_from_zero_lift_degmps + c.sigma_per_deg * k.w1_degmps;
         let mut eq = StateEquations::default();
         match cfg.model {
             ModelKind::QuasiSteady => {}
@@ -107,7 +117,8 @@ impl OneraInstant {
                 // Eq. 2: Γ̇1 + λ(V/b)Γ1 = λ(V/b)(∂CzL/∂θ W0 + σ W1) + (α̃ ∂CzL/∂θ + d) Ẇ0 + α̃ σ Ẇ1.
                 eq.gamma1_from_gamma1 = -c.lambda * omega;
                 eq.gamma1_forcing = c.lambda * omega * quasi_steady_input
-                    + (c.alpha_tilde * slope + stall.lift_d) * k.w0_rate_degmps2
+                    + c.alpha_tilde * slope * w0_rate_from_zero_lift_degmps2
+                    + stall.lift_d * k.w0_rate_degmps2
                     + c.alpha_tilde * c.sigma_per_deg * k.w1_rate_degmps2;
             }
             ModelKind::Modified => {
@@ -120,7 +131,7 @@ impl OneraInstant {
                 // dM/dt = V̇/a = V̇ M/V when M = V/a; 0 for a fixed Mach number.
                 let mach_rate_per_s =
                     if cfg.mach_from_velocity { m.velocity_rate_mps2 * mach * k.inv_v_spm } else { 0.0 };
-                let input_rate = slope * k.w0_rate_degmps2 + c.sigma_per_deg * k.w1_rate_degmps2;
+                let input_rate = slope * w0_rate_from_zero_lift_degmps2 + c.sigma_per_deg * k.w1_rate_degmps2;
                 let coefficient_rate = mach_rate_per_s
                     * (airfoil.lift_slope_per_deg_dmach * k.w0_rate_degmps2
                         + c.sigma_per_deg_dmach * k.w1_rate_degmps2);

@@ -25,7 +25,7 @@ pub fn loads(cfg: &AeroConfig, m: &Motion) -> Loads {
     // Eq. 23
     let cm = (-0.25 * PI * b * w0_rate_mps2 - 0.25 * PI * v * w1_mps - (3.0 * PI / 16.0) * b * w1_rate_mps2) * inv_v2;
     let alpha_eff_rad = w0_mps / v;
-    let airfoil = StaticAirfoil::at_mach(cfg.airfoil, cfg.mach(m));
+    let airfoil = StaticAirfoil::for_config(cfg, &super::coefficients::MachFactors::new(cfg.mach(m)));
     let cd = airfoil.linear(alpha_eff_rad * DEG_PER_RAD).drag;
     super::loads_from_coefficients(cfg, v, (cl, cm, cd), alpha_eff_rad, &airfoil, 0.0)
 }

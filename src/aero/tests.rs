@@ -166,6 +166,7 @@ fn eq17_realization_matches_direct_second_order_integration() {
         let slope = |m: f64| match airfoil {
             AirfoilKind::Naca0012 => paper_p0(m),
             AirfoilKind::Naca23010 => 0.11831,
+            AirfoilKind::Table => unreachable!("analytic airfoils only"),
         };
         let rhs = |t: f64, y: &nalgebra::Vector2<f64>| {
             let th = |o| p.pitch_rad.derivative(t, o);
@@ -229,7 +230,7 @@ fn eq17_mach_rate_term_in_pulsating_flow() {
     }
     .motion(0.05);
     let mach = m.velocity_mps / cfg.speed_of_sound_mps;
-    let fixed = AeroConfig { mach_from_velocity: false, mach_number: mach, ..cfg };
+    let fixed = AeroConfig { mach_from_velocity: false, mach_number: mach, ..cfg.clone() };
     let x = AeroState::from_element(3.0);
     let difference = cfg.derivatives(&m, &x) - fixed.derivatives(&m, &x);
     let e = 1e-6;
@@ -376,10 +377,12 @@ fn attached_flow_frequency_response_matches_closed_form() {
             let c = match airfoil {
                 AirfoilKind::Naca0012 => paper_p0(mach),
                 AirfoilKind::Naca23010 => 0.11831,
+            AirfoilKind::Table => unreachable!("analytic airfoils only"),
             };
             let cm_slope = match airfoil {
                 AirfoilKind::Naca0012 => 0.0,
                 AirfoilKind::Naca23010 => 0.001666,
+                AirfoilKind::Table => unreachable!("analytic airfoils only"),
             };
             let sigma = paper_sigma(mach);
             let r = PI / 180.0;
@@ -703,6 +706,7 @@ fn static_lift_below_stall_is_linear_lift() {
                 let (slope, cm_slope) = match airfoil {
                     AirfoilKind::Naca0012 => (paper_p0(mach), 0.0),
                     AirfoilKind::Naca23010 => (0.11831, 0.001666),
+                    AirfoilKind::Table => unreachable!("analytic airfoils only"),
                 };
                 let czl = slope * alpha_deg;
                 let ck = cfg.lift_deficiency;
@@ -733,18 +737,18 @@ fn validate_rejects_bad_parameters_naming_the_variable() {
         }
     };
     let d = AeroConfig::default();
-    bad(AeroConfig { semichord_m: f64::NAN, ..d }, &["semichord", "NaN"]);
-    bad(AeroConfig { semichord_m: 0.0, ..d }, &["semichord = 0 m", "> 0"]);
-    bad(AeroConfig { span_m: -1.0, ..d }, &["span = -1 m"]);
-    bad(AeroConfig { air_density_kgpm3: f64::INFINITY, ..d }, &["air_density", "inf"]);
-    bad(AeroConfig { speed_of_sound_mps: -330.0, ..d }, &["speed_of_sound = -330"]);
-    bad(AeroConfig { mach_number: 1.0, ..d }, &["mach_number = 1"]);
-    bad(AeroConfig { mach_number: -0.1, ..d }, &["mach_number = -0.1"]);
-    bad(AeroConfig { onera: OneraCoefficients { lift_a0: f64::NAN, ..d.onera }, ..d }, &["lift_a0", "NaN"]);
-    bad(AeroConfig { onera: OneraCoefficients { moment_r0: -0.2, ..d.onera }, ..d }, &["moment_r0 = -0.2"]);
-    bad(AeroConfig { onera: OneraCoefficients { drag_e1: f64::NAN, ..d.onera }, ..d }, &["drag_e1"]);
-    bad(AeroConfig { lift_deficiency: LiftDeficiency { b3: 0.0, ..d.lift_deficiency }, ..d }, &["ck_B3 = 0"]);
-    bad(AeroConfig { lift_deficiency: LiftDeficiency { a1: f64::NAN, ..d.lift_deficiency }, ..d }, &["ck_A1"]);
+    bad(AeroConfig { semichord_m: f64::NAN, ..d.clone() }, &["semichord", "NaN"]);
+    bad(AeroConfig { semichord_m: 0.0, ..d.clone() }, &["semichord = 0 m", "> 0"]);
+    bad(AeroConfig { span_m: -1.0, ..d.clone() }, &["span = -1 m"]);
+    bad(AeroConfig { air_density_kgpm3: f64::INFINITY, ..d.clone() }, &["air_density", "inf"]);
+    bad(AeroConfig { speed_of_sound_mps: -330.0, ..d.clone() }, &["speed_of_sound = -330"]);
+    bad(AeroConfig { mach_number: 1.0, ..d.clone() }, &["mach_number = 1"]);
+    bad(AeroConfig { mach_number: -0.1, ..d.clone() }, &["mach_number = -0.1"]);
+    bad(AeroConfig { onera: OneraCoefficients { lift_a0: f64::NAN, ..d.onera }, ..d.clone() }, &["lift_a0", "NaN"]);
+    bad(AeroConfig { onera: OneraCoefficients { moment_r0: -0.2, ..d.onera }, ..d.clone() }, &["moment_r0 = -0.2"]);
+    bad(AeroConfig { onera: OneraCoefficients { drag_e1: f64::NAN, ..d.onera }, ..d.clone() }, &["drag_e1"]);
+    bad(AeroConfig { lift_deficiency: LiftDeficiency { b3: 0.0, ..d.lift_deficiency }, ..d.clone() }, &["ck_B3 = 0"]);
+    bad(AeroConfig { lift_deficiency: LiftDeficiency { a1: f64::NAN, ..d.lift_deficiency }, ..d.clone() }, &["ck_A1"]);
 }
 
 #[test]
@@ -764,7 +768,7 @@ fn check_motion_rejects_bad_inputs_naming_the_variable() {
     let supersonic = message(Motion { velocity_mps: 340.0, ..good });
     assert!(supersonic.starts_with("velocity = 340 m/s") && supersonic.contains("< 1"), "{supersonic}");
     // A fixed Mach number is what is in use when mach_from_velocity is false.
-    let fixed = AeroConfig { mach_from_velocity: false, mach_number: 0.5, ..cfg };
+    let fixed = AeroConfig { mach_from_velocity: false, mach_number: 0.5, ..cfg.clone() };
     assert_eq!(fixed.check_motion(&Motion { velocity_mps: 340.0, ..good }), Ok(()));
     assert_eq!(fixed.mach(&good), 0.5);
     assert!((cfg.mach(&good) - 0.3).abs() < 1e-15);

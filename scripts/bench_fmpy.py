@@ -1,0 +1,114 @@
+#!/usr/bin/env python3
+"""fmpy-driven benchmark of the packaged DynamicStall FMU (run by scripts/bench).
+
+Two host loops over 10,000 communication steps of 0.00314 s, model = modified in deep
+stall (θ = 15 ± 10 deg, k = 0.1, M = 0.3), rates = inputs, one substep per step:
+  - fmpy_loop:      FMU2Slave, each step setReal(8 inputs), doStep, getReal(CL, CM, CD),
+                    the inputs precomputed (so the host's own work is the least it can be,
+                    and the FMU's share the largest);
+  - fmpy_simulate:  fmpy.simulate_fmu with the same inputs as a signal table, recording
+                    CL, CM, CD every step (instantiation and initialization included).
+Wall time per step over repeated runs; the FMU's share is computed by bench_report.py
+from the C-ABI time per step (bench_cabi) of the same work.
+"""
+
+import argparse
+import json
+import math
+import pathlib
+import shutil
+import statistics
+import time
+
+import numpy as np
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+STEP_S = 0.00314
+INPUTS = ["pitch", "pitch_rate", "pitch_acceleration", "plunge", "plunge_velocity",
+          "plunge_acceleration", "velocity", "velocity_rate"]
+OUTPUTS = ["CL", "CM", "CD"]
+
+
+def inputs_at(t, mean_deg=15.0, amplitude_deg=10.0, k=0.1, mach=0.3, a=330.0, b=0.2):
+    """The 8 inputs at time t: pitch θ0 + Δθ sin ωt with exact rates, V = M a."""
+    v = mach * a
+    w = k * v / b
+    amp, mean = math.radians(amplitude_deg), math.radians(mean_deg)
+    s, c = math.sin(w * t), math.cos(w * t)
+    return [mean + amp * s, amp * w * c, -amp * w * w * s, 0.0, 0.0, 0.0, v, 0.0]
+
+
+def loop_once(unzipped, md, steps, table):
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+    slave.instantiate()
+    slave.setInteger([vr["model"], vr["rates"]], [3, 1])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    in_vrs = [vr[n] for n in INPUTS]
+    out_vrs = [vr[n] for n in OUTPUTS]
+    t = 0.0
+    start = time.perf_counter()
+    for k in range(steps):
+        slave.setReal(in_vrs, table[k])
+        slave.doStep(t, STEP_S)
+        slave.getReal(out_vrs)
+        t += STEP_S
+    elapsed = time.perf_counter() - start
+    slave.terminate()
+    slave.freeInstance()
+    return elapsed / steps
+
+
+def simulate_once(unzipped, steps, signals):
+    start = time.perf_counter()
+    simulate_fmu(str(unzipped), start_time=0.0, stop_time=steps * STEP_S, step_size=STEP_S,
+                 output_interval=STEP_S, start_values={"model": 3, "rates": 1},
+                 input=signals, output=OUTPUTS, validate=False)
+    return (time.perf_counter() - start) / steps
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--fmu", default=str(REPO / "target" / "fmu" / "DynamicStall.fmu"))
+    p.add_argument("--steps", type=int, default=10_000)
+    p.add_argument("--repeats", type=int, default=7)
+    p.add_argument("--json", help="write the samples here")
+    args = p.parse_args()
+
+    unzipped = pathlib.Path(REPO / "target" / "bench" / "fmpy-unzipped")
+    shutil.rmtree(unzipped, ignore_errors=True)
+    extract(args.fmu, str(unzipped))
+    md = read_model_description(str(unzipped))
+
+    table = [inputs_at(k * STEP_S) for k in range(args.steps)]
+    # Input signals for simulate_fmu: one row per communication point (and the end).
+    times = np.arange(args.steps + 1) * STEP_S
+    dtype = [("time", np.float64)] + [(n, np.float64) for n in INPUTS]
+    signals = np.array([tuple([t] + inputs_at(t)) for t in times], dtype=dtype)
+
+    loop_once(unzipped, md, min(args.steps, 1000), table)  # warm-up: load the library
+    loop = [loop_once(unzipped, md, args.steps, table) * 1e9 for _ in range(args.repeats)]
+    simulate = [simulate_once(unzipped, args.steps, signals) * 1e9 for _ in range(max(1, args.repeats // 2))]
+
+    rows = [
+        {"suite": "fmpy", "name": "fmpy_loop", "model": "modified", "case": "deep_stall", "unit": "ns",
+         "per": "step", "note": f"FMU2Slave: setReal(8) + doStep + getReal(3), {args.steps} steps",
+         "samples": loop},
+        {"suite": "fmpy", "name": "fmpy_simulate", "model": "modified", "case": "deep_stall", "unit": "ns",
+         "per": "step", "note": f"fmpy.simulate_fmu with an input table, {args.steps} steps",
+         "samples": simulate},
+    ]
+    for r in rows:
+        print(f"{r['name']:<16} median {statistics.median(r['samples']):10.0f} ns/step   "
+              f"min–max {min(r['samples']):.0f}–{max(r['samples']):.0f}")
+    if args.json:
+        pathlib.Path(args.json).write_text(json.dumps({"suite": "fmpy", "step_s": STEP_S, "results": rows}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

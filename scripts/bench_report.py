@@ -1,0 +1,171 @@
+#!/usr/bin/env python3
+"""Merges the benchmark results of scripts/bench into one table and one JSON file.
+
+Reads, from --dir (default out/bench): core.json (cargo bench --bench core), cabi.json
+(bench_cabi), fmpy.json (bench_fmpy.py) and callgrind/*.out with their .txt (valgrind
+--tool=callgrind of bench_cabi's loop). Prints the table (medians, min–max, targets) and
+writes bench.json plus a dated copy. Needs only the standard library and callgrind_annotate.
+"""
+
+import argparse
+import datetime
+import glob
+import json
+import os
+import pathlib
+import platform
+import re
+import statistics
+import subprocess
+
+# Targets of issue 6 on this 2-core machine: (suite, name, model, case) -> (limit, what).
+TARGETS = {
+    ("core", "rk4_substep", "modified", "deep_stall"): (150.0, "≤ 150 ns/substep"),
+    ("derived", "do_step_alone", "modified", "deep_stall"): (300.0, "≤ 300 ns (fmi2DoStep)"),
+    ("cabi", "cabi_step", "modified", "deep_stall"): (300.0, "≤ 300 ns (if Set/Get count)"),
+    ("derived", "fmu_share_of_fmpy_loop", "modified", "deep_stall"): (10.0, "≤ 10 %"),
+    ("cabi", "heap_per_instance_stepped", "modified", "-"): (4096.0, "≤ 4 KiB"),
+    ("cabi", "rss_per_instance", "modified", "-"): (4096.0, "≤ 4 KiB"),
+    ("cabi", "instantiate_free", "modified", "-"): (20000.0, "≤ 20 µs"),
+}
+
+# The order of the table.
+ORDER = [
+    "rk4_substep", "derivatives", "loads", "fastest_rate_per_s", "check_motion", "model_step",
+    "cabi_step", "do_step_alone", "cabi_step_differentiate", "callgrind_ir_per_step",
+    "callgrind_ir_do_step", "callgrind_ir_set_real", "callgrind_ir_get_real",
+    "fmpy_loop", "fmpy_simulate", "fmu_share_of_fmpy_loop", "fmu_share_of_fmpy_simulate",
+    "instantiate_free", "instantiate_init_free", "heap_per_instance", "heap_per_instance_stepped",
+    "rss_per_instance", "parallel_sequential", "parallel_threads", "parallel_speedup",
+]
+
+
+def summary(samples):
+    return statistics.median(samples), min(samples), max(samples)
+
+
+def load(path):
+    try:
+        return json.loads(pathlib.Path(path).read_text())["results"]
+    except FileNotFoundError:
+        return []
+
+
+def callgrind_rows(directory):
+    """Instructions per step from each callgrind run: total and per exported function."""
+    rows = []
+    for out in sorted(glob.glob(os.path.join(directory, "callgrind", "*.out"))):
+        stem = pathlib.Path(out).stem  # model.case
+        model, case = stem.split(".", 1)
+        log = pathlib.Path(out).with_suffix(".txt").read_text()
+        m = re.search(r"(\d+) steps of", log)
+        if not m:
+            continue
+        steps = int(m.group(1))
+        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", out], capture_output=True,
+                              text=True, check=True).stdout
+        total = None
+        per_function = {}
+        for line in text.splitlines():
+            mm = re.match(r"^\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(.*)$", line)
+            if not mm:
+                continue
+            ir, name = int(mm.group(1).replace(",", "")), mm.group(2)
+            if name.startswith("PROGRAM TOTALS"):
+                total = ir
+            for fn in ("fmi2DoStep", "fmi2SetReal", "fmi2GetReal"):
+                if re.search(r":%s( \[|$)" % fn, name):
+                    per_function[fn] = max(per_function.get(fn, 0), ir)
+        if total is None:
+            continue
+        base = {"suite": "callgrind", "model": model, "case": case, "unit": "Ir", "per": "step"}
+        rows.append(dict(base, name="callgrind_ir_per_step", samples=[total / steps],
+                         note="instructions per step (set 8 + do + get 3), bench_cabi loop"))
+        for fn, key in (("fmi2DoStep", "do_step"), ("fmi2SetReal", "set_real"), ("fmi2GetReal", "get_real")):
+            if fn in per_function:
+                rows.append(dict(base, name=f"callgrind_ir_{key}", samples=[per_function[fn] / steps],
+                                 note=f"inclusive in {fn}"))
+    return rows
+
+
+def derived_rows(rows):
+    """fmi2DoStep alone (time × its share of the instructions) and the FMU's share of fmpy."""
+    by = {(r["suite"], r["name"], r["model"], r["case"]): r for r in rows}
+    out = []
+    for (suite, name, model, case), r in list(by.items()):
+        if suite != "cabi" or name != "cabi_step":
+            continue
+        total = by.get(("callgrind", "callgrind_ir_per_step", model, case))
+        do_step = by.get(("callgrind", "callgrind_ir_do_step", model, case))
+        if total and do_step:
+            share = do_step["samples"][0] / total["samples"][0]
+            out.append({"suite": "derived", "name": "do_step_alone", "model": model, "case": case,
+                        "unit": "ns", "per": "step", "samples": [x * share for x in r["samples"]],
+                        "note": f"cabi_step × fmi2DoStep's share of its instructions ({share:.0%})"})
+    cabi = by.get(("cabi", "cabi_step", "modified", "deep_stall"))
+    if cabi:
+        fmu_ns = statistics.median(cabi["samples"])
+        for host in ("fmpy_loop", "fmpy_simulate"):
+            h = by.get(("fmpy", host, "modified", "deep_stall"))
+            if h:
+                out.append({"suite": "derived", "name": f"fmu_share_of_{host}", "model": "modified",
+                            "case": "deep_stall", "unit": "%", "per": "step",
+                            "samples": [100.0 * fmu_ns / x for x in h["samples"]],
+                            "note": f"median cabi_step ({fmu_ns:.0f} ns) / {host} wall time per step"})
+    return out
+
+
+def fmt(x, unit):
+    if unit in ("Ir", "bytes"):
+        return f"{x:,.0f}"
+    if unit == "x":
+        return f"{x:.2f}"
+    return f"{x:,.1f}" if x < 100 else f"{x:,.0f}"
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--dir", default="out/bench")
+    args = p.parse_args()
+    d = args.dir
+    rows = load(os.path.join(d, "core.json")) + load(os.path.join(d, "cabi.json")) + load(os.path.join(d, "fmpy.json"))
+    rows += callgrind_rows(d)
+    rows += derived_rows(rows)
+    order = {n: i for i, n in enumerate(ORDER)}
+    model_order = {"quasi_steady": 0, "petot": 1, "modified": 2}
+    rows.sort(key=lambda r: (order.get(r["name"], 99), r["case"] != "attached", model_order.get(r["model"], 3)))
+
+    table = []
+    for r in rows:
+        med, lo, hi = summary(r["samples"])
+        target = TARGETS.get((r["suite"], r["name"], r["model"], r["case"]))
+        verdict = ""
+        if target:
+            verdict = f"{target[1]}: {'met' if med <= target[0] else 'MISSED'}"
+        table.append(dict(r, median=med, min=lo, max=hi, target=target[1] if target else None,
+                          met=(med <= target[0]) if target else None))
+        r["_line"] = (f"{r['name']:<27} {r['model']:<13} {r['case']:<11} {fmt(med, r['unit']):>10} "
+                      f"{fmt(lo, r['unit']):>10}–{fmt(hi, r['unit']):<10} {r['unit'] + '/' + r['per']:<19} {verdict}")
+    print(f"{'benchmark':<27} {'model':<13} {'case':<11} {'median':>10} {'min–max':^21} {'unit':<19} target")
+    for r in rows:
+        print(r["_line"])
+
+    meta = {
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip(),
+        "dirty": bool(subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True).stdout.strip()),
+        "machine": platform.machine(),
+        "cpu": next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?"),
+        "cores": os.cpu_count(),
+        "load_average": os.getloadavg(),
+    }
+    result = {"meta": meta, "results": [{k: v for k, v in r.items() if not k.startswith("_")} for r in table]}
+    text = json.dumps(result, indent=1)
+    pathlib.Path(d, "bench.json").write_text(text)
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    pathlib.Path(d, f"bench-{stamp}.json").write_text(text)
+    print(f"\nwritten: {d}/bench.json (and bench-{stamp}.json); load average at the end {meta['load_average']}")
+
+
+if __name__ == "__main__":
+    main()
