@@ -609,16 +609,24 @@ impl Model for DynamicStall {
         self.time_now = t + h;
         if loads.outside_credible_range && !self.warned_outside_data {
             self.warned_outside_data = true;
-            log.log(
-                Severity::Warning,
-                &format!(
-                    "alpha_eff = {:.2} deg at t = {} s is outside the range where the {:?} data are credible \
-                     (attached flow); results there are extrapolated (warned once)",
-                    loads.alpha_eff_rad.to_degrees(),
+            let alpha_deg = loads.alpha_eff_rad.to_degrees();
+            let message = match self.config.polar.as_deref() {
+                Some(p) => format!(
+                    "alpha_eff = {alpha_deg:.2} deg at t = {} s is outside the angles of polar_file {} \
+                     ({} to {} deg): the table is clamped to its end values (warned once)",
                     t + h,
-                    config.airfoil
+                    p.file,
+                    p.alpha_deg[0],
+                    p.alpha_deg[p.alpha_deg.len() - 1]
                 ),
-            );
+                None => format!(
+                    "alpha_eff = {alpha_deg:.2} deg at t = {} s is outside the range where the {:?} data are \
+                     credible (attached flow); results there are extrapolated (warned once)",
+                    t + h,
+                    self.config.airfoil
+                ),
+            };
+            log.log(Severity::Warning, &message);
         }
         Ok(())
     }
