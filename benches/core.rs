@@ -1,5 +1,8 @@
 //! Benchmarks of the safe Rust core (no FMI layer): ns per RK4 substep of each model,
 //! attached and in deep stall, plus the pieces of a communication step around it.
+//! `rk4_substep` is `ode::rk4_step` over `AeroConfig::derivatives` (the model set up at
+//! each of the 4 stages); `rk4_substep_frozen` is what `slave.rs` does (3 set-ups).
+//! Times are thread CPU time (the machine is shared).
 //!
 //! Own harness (`harness = false`), not criterion: criterion and its ~40 dependencies
 //! would be compiled on every CI run (`cargo test --all-targets` builds benches), and
@@ -20,11 +23,11 @@
 use dynamic_stall::aero::{AeroConfig, AeroState, ModelKind, Motion};
 use dynamic_stall::kinematics::StepMotion;
 use dynamic_stall::model::{Environment, Model, NoLog};
-use dynamic_stall::ode::rk4_step;
+use dynamic_stall::ode::{rk4_step, rk4_step_frozen};
 use dynamic_stall::slave::DynamicStall;
 use dynamic_stall::variables::dynamic_stall::idx;
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Communication step of the benchmark cases (s): the FMU's default `max_step`.
 const STEP_S: f64 = 0.00314;
@@ -86,6 +89,20 @@ fn substeps(config: &AeroConfig, table: &[StepMotion], passes: usize, mut x: Aer
     x
 }
 
+/// The same substeps as the FMU takes them: the model set up once at each of RK4's
+/// three distinct times (`AeroConfig::at_motion`, `ode::rk4_step_frozen`), not four.
+#[inline(never)]
+fn frozen_substeps(config: &AeroConfig, table: &[StepMotion], passes: usize, mut x: AeroState) -> AeroState {
+    for _ in 0..passes {
+        for sm in table {
+            let (start, mid, end) =
+                (config.at_motion(&sm.at(0.0)), config.at_motion(&sm.at(0.5 * STEP_S)), config.at_motion(&sm.at(STEP_S)));
+            x = rk4_step_frozen(|y| start.derivatives(y), |y| mid.derivatives(y), |y| end.derivatives(y), &x, STEP_S);
+        }
+    }
+    x
+}
+
 /// The states after a few cycles from rest, so that timing starts on the limit cycle.
 fn settled(config: &AeroConfig, table: &[StepMotion]) -> AeroState {
     substeps(config, table, 2, AeroState::zeros())
@@ -142,20 +159,29 @@ impl Options {
     }
 }
 
+/// CPU time of the calling thread (s): unlike the wall clock it leaves out the time
+/// the thread waits while other tenants of this shared machine run.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 /// Times `op(passes)` (which does `passes × per_pass` operations) in samples of about
-/// `opts.sample` each; returns ns per operation of each sample.
+/// `opts.sample` of thread CPU time each; returns ns per operation of each sample.
 fn time(opts: &Options, per_pass: usize, mut op: impl FnMut(usize)) -> Vec<f64> {
     // Calibrate: how many passes fill one sample.
     op(1);
-    let t0 = Instant::now();
+    let t0 = thread_cpu_s();
     op(1);
-    let one = t0.elapsed().max(Duration::from_nanos(1));
-    let passes = ((opts.sample.as_secs_f64() / one.as_secs_f64()).ceil() as usize).max(1);
+    let one = (thread_cpu_s() - t0).max(1e-9);
+    let passes = ((opts.sample.as_secs_f64() / one).ceil() as usize).max(1);
     (0..opts.repeats)
         .map(|_| {
-            let t = Instant::now();
+            let t = thread_cpu_s();
             op(passes);
-            t.elapsed().as_secs_f64() * 1e9 / (passes * per_pass) as f64
+            (thread_cpu_s() - t) * 1e9 / (passes * per_pass) as f64
         })
         .collect()
 }
@@ -213,6 +239,12 @@ fn main() {
                 black_box(&x);
             });
             push("rk4_substep", "substep", samples);
+            let mut x = settled(&config, &table);
+            let samples = time(&opts, TABLE_LEN, |passes| {
+                x = frozen_substeps(black_box(&config), black_box(&table), passes, x);
+                black_box(&x);
+            });
+            push("rk4_substep_frozen", "substep", samples);
 
             // Its pieces and the other core calls of a communication step, at states on
             // the limit cycle (each call independent of the last: throughput, not latency).

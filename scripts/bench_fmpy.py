@@ -8,8 +8,9 @@ stall (θ = 15 ± 10 deg, k = 0.1, M = 0.3), rates = inputs, one substep per ste
                     and the FMU's share the largest);
   - fmpy_simulate:  fmpy.simulate_fmu with the same inputs as a signal table, recording
                     CL, CM, CD every step (instantiation and initialization included).
-Wall time per step over repeated runs; the FMU's share is computed by bench_report.py
-from the C-ABI time per step (bench_cabi) of the same work.
+Wall time per step over repeated runs (and, for the loop, thread CPU time); the FMU's
+share is computed by bench_report.py from the C-ABI CPU time per step (bench_cabi) of
+the same work over the loop's CPU time per step.
 """
 
 import argparse
@@ -52,16 +53,16 @@ def loop_once(unzipped, md, steps, table):
     in_vrs = [vr[n] for n in INPUTS]
     out_vrs = [vr[n] for n in OUTPUTS]
     t = 0.0
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.thread_time()
     for k in range(steps):
         slave.setReal(in_vrs, table[k])
         slave.doStep(t, STEP_S)
         slave.getReal(out_vrs)
         t += STEP_S
-    elapsed = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
     slave.terminate()
     slave.freeInstance()
-    return elapsed / steps
+    return wall / steps, cpu / steps
 
 
 def simulate_once(unzipped, steps, signals):
@@ -92,13 +93,18 @@ def main():
     signals = np.array([tuple([t] + inputs_at(t)) for t in times], dtype=dtype)
 
     loop_once(unzipped, md, min(args.steps, 1000), table)  # warm-up: load the library
-    loop = [loop_once(unzipped, md, args.steps, table) * 1e9 for _ in range(args.repeats)]
+    runs = [loop_once(unzipped, md, args.steps, table) for _ in range(args.repeats)]
+    loop = [wall * 1e9 for wall, _ in runs]
+    loop_cpu = [cpu * 1e9 for _, cpu in runs]
     simulate = [simulate_once(unzipped, args.steps, signals) * 1e9 for _ in range(max(1, args.repeats // 2))]
 
     rows = [
         {"suite": "fmpy", "name": "fmpy_loop", "model": "modified", "case": "deep_stall", "unit": "ns",
          "per": "step", "note": f"FMU2Slave: setReal(8) + doStep + getReal(3), {args.steps} steps",
          "samples": loop},
+        {"suite": "fmpy", "name": "fmpy_loop_cpu", "model": "modified", "case": "deep_stall", "unit": "ns",
+         "per": "step", "note": "the same loop, thread CPU time (like bench_cabi's figures)",
+         "samples": loop_cpu},
         {"suite": "fmpy", "name": "fmpy_simulate", "model": "modified", "case": "deep_stall", "unit": "ns",
          "per": "step", "note": f"fmpy.simulate_fmu with an input table, {args.steps} steps",
          "samples": simulate},

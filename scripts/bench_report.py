@@ -21,6 +21,7 @@ import subprocess
 # Targets of issue 6 on this 2-core machine: (suite, name, model, case) -> (limit, what).
 TARGETS = {
     ("core", "rk4_substep", "modified", "deep_stall"): (150.0, "≤ 150 ns/substep"),
+    ("core", "rk4_substep_frozen", "modified", "deep_stall"): (150.0, "≤ 150 ns/substep"),
     ("derived", "do_step_alone", "modified", "deep_stall"): (300.0, "≤ 300 ns (fmi2DoStep)"),
     ("cabi", "cabi_step", "modified", "deep_stall"): (300.0, "≤ 300 ns (if Set/Get count)"),
     ("derived", "fmu_share_of_fmpy_loop", "modified", "deep_stall"): (10.0, "≤ 10 %"),
@@ -31,10 +32,10 @@ TARGETS = {
 
 # The order of the table.
 ORDER = [
-    "rk4_substep", "derivatives", "loads", "fastest_rate_per_s", "check_motion", "model_step",
+    "rk4_substep", "rk4_substep_frozen", "derivatives", "loads", "fastest_rate_per_s", "check_motion", "model_step",
     "cabi_step", "do_step_alone", "cabi_step_differentiate", "callgrind_ir_per_step",
     "callgrind_ir_do_step", "callgrind_ir_set_real", "callgrind_ir_get_real",
-    "fmpy_loop", "fmpy_simulate", "fmu_share_of_fmpy_loop", "fmu_share_of_fmpy_simulate",
+    "fmpy_loop", "fmpy_loop_cpu", "fmpy_simulate", "fmu_share_of_fmpy_loop", "fmu_share_of_fmpy_simulate",
     "instantiate_free", "instantiate_init_free", "heap_per_instance", "heap_per_instance_stepped",
     "rss_per_instance", "parallel_sequential", "parallel_threads", "parallel_speedup",
 ]
@@ -105,13 +106,14 @@ def derived_rows(rows):
     cabi = by.get(("cabi", "cabi_step", "modified", "deep_stall"))
     if cabi:
         fmu_ns = statistics.median(cabi["samples"])
-        for host in ("fmpy_loop", "fmpy_simulate"):
+        for host in ("fmpy_loop_cpu", "fmpy_simulate"):
             h = by.get(("fmpy", host, "modified", "deep_stall"))
             if h:
-                out.append({"suite": "derived", "name": f"fmu_share_of_{host}", "model": "modified",
+                share_name = "fmu_share_of_fmpy_loop" if host == "fmpy_loop_cpu" else f"fmu_share_of_{host}"
+                out.append({"suite": "derived", "name": share_name, "model": "modified",
                             "case": "deep_stall", "unit": "%", "per": "step",
                             "samples": [100.0 * fmu_ns / x for x in h["samples"]],
-                            "note": f"median cabi_step ({fmu_ns:.0f} ns) / {host} wall time per step"})
+                            "note": f"median cabi_step ({fmu_ns:.0f} ns, CPU) / {host} per step"})
     return out
 
 

@@ -8,10 +8,14 @@
 mod common;
 
 use common::*;
-use dynamic_stall::fmi2::exports::{fmi2DoStep, fmi2GetReal, fmi2SetReal};
+use dynamic_stall::fmi2::exports::{
+    fmi2DoStep, fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2GetReal, fmi2SetReal, fmi2SetString,
+    fmi2SetupExperiment,
+};
 use dynamic_stall::fmi2::types::fmi2Status::{self, fmi2OK};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::ffi::CString;
 
 /// Counts the allocations (alloc, alloc_zeroed, realloc) of the thread that switched
 /// counting on; other threads (the test harness runs tests in parallel) are not counted.
@@ -80,12 +84,13 @@ fn inputs(mean_deg: f64, amplitude_deg: f64, t: f64) -> [f64; 8] {
 /// worst status seen.
 fn allocations_over_a_run(
     model: i32,
+    airfoil: i32,
     rates: i32,
     mean_deg: f64,
     amplitude_deg: f64,
     tune_parameter: bool,
 ) -> (u64, fmi2Status, f64) {
-    let fmu = Fmu::initialized(&[], &[("model", model), ("rates", rates)]);
+    let fmu = initialized(model, airfoil, rates);
     let all_inputs = [
         "pitch",
         "pitch_rate",
@@ -138,6 +143,32 @@ fn allocations_over_a_run(
     (allocations, worst, cl_range.1 - cl_range.0)
 }
 
+/// Airfoil codes of the model description: 1 naca0012, 2 naca23010, 3 table (polar_file).
+const NACA0012: i32 = 1;
+const NACA23010: i32 = 2;
+const TABLE: i32 = 3;
+
+/// The polar shipped in the FMU's resources (Appendix I at M = 0.3).
+fn shipped_polar() -> CString {
+    CString::new(format!("{}/resources/DynamicStall/naca0012_M0.3.csv", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// An instance in StepComplete with the given model, airfoil and rate mode.
+fn initialized(model: i32, airfoil: i32, rates: i32) -> Fmu {
+    let f = Fmu::new();
+    assert_eq!(fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+    for (name, value) in [("model", model), ("airfoil", airfoil), ("rates", rates)] {
+        assert_eq!(f.set_int(name, value), fmi2OK, "{name} = {value}: {:?}", f.messages());
+    }
+    if airfoil == TABLE {
+        let (vr, path) = (vr("polar_file"), shipped_polar());
+        assert_eq!(fmi2SetString(f.c, &vr, 1, &path.as_ptr()), fmi2OK, "{:?}", f.messages());
+    }
+    assert_eq!(fmi2EnterInitializationMode(f.c), fmi2OK, "{:?}", f.messages());
+    assert_eq!(fmi2ExitInitializationMode(f.c), fmi2OK, "{:?}", f.messages());
+    f
+}
+
 /// Truth: the allocator in this binary sees allocations (else zero would prove nothing).
 #[test]
 fn the_counting_allocator_counts() {
@@ -148,15 +179,26 @@ fn the_counting_allocator_counts() {
     assert_eq!(n, 0);
 }
 
+/// Both rate modes, attached and deep stall, on the NACA 0012 data and the shipped table;
+/// the NACA 23010 (linear data, credible in attached flow only) attached.
 fn check_no_allocation(model: i32, model_name: &str) {
+    let attached = ("attached", 5.0, 2.0);
+    let deep_stall = ("deep stall", 15.0, 10.0);
+    let runs = [
+        (NACA0012, "naca0012", attached),
+        (NACA0012, "naca0012", deep_stall),
+        (TABLE, "table", attached),
+        (TABLE, "table", deep_stall),
+        (NACA23010, "naca23010", attached),
+    ];
     for (rates, rates_name) in [(1, "inputs"), (2, "differentiate")] {
-        for (case, mean, amplitude) in [("attached", 5.0, 2.0), ("deep stall", 15.0, 10.0)] {
-            let (allocations, _, cl_swing) = allocations_over_a_run(model, rates, mean, amplitude, false);
-            assert!(cl_swing > 0.05, "{model_name} {case}: the motion did not reach the outputs (CL swing {cl_swing})");
+        for (airfoil, airfoil_name, (case, mean, amplitude)) in runs {
+            let (allocations, _, cl_swing) = allocations_over_a_run(model, airfoil, rates, mean, amplitude, false);
+            let what = format!("{model_name}, {airfoil_name}, rates={rates_name}, {case}");
+            assert!(cl_swing > 0.05, "{what}: the motion did not reach the outputs (CL swing {cl_swing})");
             assert_eq!(
                 allocations, 0,
-                "{model_name}, rates={rates_name}, {case}: {allocations} heap allocations in {STEPS} steps of \
-                 fmi2SetReal + fmi2DoStep + fmi2GetReal"
+                "{what}: {allocations} heap allocations in {STEPS} steps of fmi2SetReal + fmi2DoStep + fmi2GetReal"
             );
         }
     }
@@ -183,6 +225,6 @@ fn modified_steps_without_allocating() {
 #[test]
 #[ignore = "validate_config allocates on success (format! of names); un-ignore when fixed"]
 fn tunable_parameter_set_without_allocating() {
-    let (allocations, _, _) = allocations_over_a_run(3, 1, 15.0, 10.0, true);
+    let (allocations, _, _) = allocations_over_a_run(3, NACA0012, 1, 15.0, 10.0, true);
     assert_eq!(allocations, 0, "{allocations} heap allocations in {STEPS} steps with a tunable parameter set every 500");
 }

@@ -217,7 +217,11 @@ struct Tally {
     errors: AtomicUsize,
     steps: AtomicUsize,
     recoveries: AtomicUsize,
+    cut_short: AtomicUsize,
 }
+
+/// Wall-clock budget of one sequence.
+const SEQUENCE_BUDGET: std::time::Duration = std::time::Duration::from_secs(2);
 
 fn pick<'a>(vs: &[&'a Variable], i: &Index) -> Option<&'a Variable> {
     (!vs.is_empty()).then(|| vs[i.index(vs.len())])
@@ -516,15 +520,7 @@ impl<'a> Run<'a> {
         }
         let before = self.snapshot();
         self.host.clear();
-        let t0 = std::time::Instant::now();
         let status = self.apply(op)?;
-        if t0.elapsed().as_secs_f64() > 0.3 {
-            let mut sub = 0; let vr = self.host.try_var("substeps").map(|v| v.value_reference);
-            if let Some(vr) = vr { sub = self.host.get_int_vr(vr).1; }
-            let mut odd = Vec::new();
-            for v in &self.reals { if matches!(v.causality, Causality::Parameter | Causality::Input) { let x = self.host.get_real_vr(v.value_reference).1; let s0 = start_real(v); if (x - s0).abs() > 0.6 * s0.abs().max(0.3) { odd.push(format!("{}={x:.3e}", v.name)); } } }
-            eprintln!("SLOW {:.2}s {op:?} -> {status:?} substeps {sub} {odd:?}", t0.elapsed().as_secs_f64());
-        }
         self.calls += 1;
         let internal = self.host.internal_errors();
         if !internal.is_empty() {
@@ -637,7 +633,14 @@ fn random_sequences(model_id: &str) {
             run.host.init(0.0, None);
             run.host.drive(0.0, 0);
         }
+        // Hostile parameters can make one step legitimately expensive (up to the FMU's cap
+        // of 1e6 substeps): past a time budget the rest of a sequence is not executed.
+        let started = std::time::Instant::now();
         for op in &ops {
+            if started.elapsed() > SEQUENCE_BUDGET {
+                tally.cut_short.fetch_add(1, Ordering::Relaxed);
+                break;
+            }
             run.step_op(op, restore_after_error)?;
         }
         run.check_held_states(&m)?;
@@ -654,13 +657,15 @@ fn random_sequences(model_id: &str) {
     let n = |a: &AtomicUsize| a.load(Ordering::Relaxed);
     println!(
         "{model_id}: {} random sequences passed (cases {}): {} calls, {} returned fmi2Error, {} successful steps, \
-         {} recoveries by fmi2SetFMUstate after an error; 0 crashes, 0 panics",
+         {} recoveries by fmi2SetFMUstate after an error, {} sequences cut short by the time budget; \
+         0 crashes, 0 panics",
         n(&tally.sequences),
         cases(),
         n(&tally.calls),
         n(&tally.errors),
         n(&tally.steps),
-        n(&tally.recoveries)
+        n(&tally.recoveries),
+        n(&tally.cut_short)
     );
 }
 

@@ -132,18 +132,26 @@ def two_trajectory_lyapunov(t, y1, y2, delta: float, period_s: float, fit_window
     """The paper's estimate: ln|(y2 − y1)/δ| against time, its mean curve (a moving average
     over one forcing period), and the slope of a straight line fitted to the mean curve.
 
-    Fit window (None = automatic): from the start to the first time the mean curve comes
-    within one e-fold of its final level (the median over the last quarter), i.e. the
-    growth (or decay) phase before saturation (or the round-off floor)."""
+    Differences below round-off (1e-15 of the signal's largest magnitude: a degree of freedom
+    not perturbed at t = 0 starts with none) are raised to that floor.
+
+    Fit window (None = automatic): from one forcing period after the start (the mean curve
+    averages over a period, and a degree of freedom not perturbed needs that long to pick the
+    difference up) to the first time the mean curve comes within one e-fold of its final
+    level (the median over the last quarter): the growth (or decay) phase before saturation
+    (or the round-off floor)."""
     t = np.asarray(t, float)
-    diff = np.abs(np.asarray(y2, float) - np.asarray(y1, float))
-    ln_ratio = np.log(np.maximum(diff, 1e-300) / delta)
+    y1 = np.asarray(y1, float)
+    diff = np.abs(np.asarray(y2, float) - y1)
+    floor = 1e-15 * max(float(np.max(np.abs(y1))), 1e-300)
+    ln_ratio = np.log(np.maximum(diff, floor) / delta)
     dt = t[1] - t[0]
     mean = moving_average(ln_ratio, round(period_s / dt))
     final = float(np.median(mean[int(0.75 * len(mean)):]))
     if fit_window is None:
-        start = t[0]
-        reached = np.nonzero(np.abs(mean - final) <= 1.0)[0]
+        start = t[0] + period_s
+        later = t >= start
+        reached = np.nonzero(later & (np.abs(mean - final) <= 1.0))[0]
         end = t[reached[0]] if len(reached) else t[-1]
         if end - start < 2 * period_s:
             end = min(t[-1], start + 2 * period_s)

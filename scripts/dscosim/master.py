@@ -592,7 +592,7 @@ class CoSimulation:
             guess = u_now.copy() if u_before is None else 2 * u_now - u_before
             scales = self._scales(u_now)[fb]
             x = guess[fb] / scales
-            xs_tilde, residuals = [], []
+            xs_tilde, residuals, history = [], [], []
             change = math.inf
             for k in range(1, self.max_iterations + 1):
                 if k > 1:
@@ -606,15 +606,24 @@ class CoSimulation:
                 x_tilde = end[fb] / scales
                 residual = x_tilde - x
                 change = float(np.max(np.abs(residual))) if len(fb) else 0.0
-                if change <= self.tolerance:
+                history.append(change)
+                stagnated = k >= 6 and change > 0.5 * min(history[-4:-1])
+                if change <= self.tolerance or stagnated:
+                    # A stagnated iteration (the FMUs' steps need not be smooth in their inputs:
+                    # a substep count or a stall switch can change with them) ends here; the
+                    # step counts as unconverged and its residual is reported.
                     # Settle the values that do not enter the step (and loops among them).
                     settled, sweeps = self._solve_loop(t + self.step, end)
                     self.sweeps += sweeps
-                    return settled, k, max(change, self._change(end, settled))
+                    return settled, (-k if stagnated else k), max(change, self._change(end, settled))
                 if residuals:
                     d_r = np.stack([residual - r for r in residuals], axis=1)
                     d_x = np.stack([x_tilde - xt for xt in xs_tilde], axis=1)
-                    c, *_ = np.linalg.lstsq(d_r, -residual, rcond=None)
+                    # Least squares by the normal equations (small: one column per iteration),
+                    # regularized against nearly dependent columns.
+                    gram = d_r.T @ d_r
+                    gram[np.diag_indices_from(gram)] += 1e-14 * np.trace(gram) + 1e-300
+                    c = np.linalg.solve(gram, -(d_r.T @ residual))
                     step = d_x @ c + residual
                 else:
                     step = residual

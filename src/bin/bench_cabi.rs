@@ -3,6 +3,7 @@
 //! memory per live instance and the parallel speed-up; medians and min–max, JSON out.
 //!
 //! It shares no code with the library: it sees only the `.so` and `modelDescription.xml`.
+//! Per-call times are thread CPU time (the machine is shared), the speed-up wall time.
 //!
 //! ```text
 //! bench_cabi [--fmu PATH]... [--repeats N] [--sample-ms MS] [--json FILE] [--quick]
@@ -482,12 +483,22 @@ fn median(xs: &[f64]) -> f64 {
     }
 }
 
+/// CPU time of the calling thread (s): unlike the wall clock it leaves out the time
+/// the thread waits while other tenants of this shared machine run. Step, lifecycle
+/// and calibration timings use it; the parallel speed-up uses the wall clock.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 /// How many passes of `op` fill one sample.
 fn calibrate(sample: Duration, mut op: impl FnMut(usize)) -> usize {
     op(1);
-    let t = Instant::now();
+    let t = thread_cpu_s();
     op(1);
-    let one = t.elapsed().as_secs_f64().max(1e-9);
+    let one = (thread_cpu_s() - t).max(1e-9);
     ((sample.as_secs_f64() / one).ceil() as usize).max(1)
 }
 
@@ -521,9 +532,9 @@ fn bench_steps(o: &Options, fmus: &[Fmu], rows: &mut Vec<Row>) {
         let mut samples = vec![Vec::new(); insts.len()];
         for _ in 0..o.repeats {
             for (k, inst) in insts.iter_mut().enumerate() {
-                let t = Instant::now();
+                let t = thread_cpu_s();
                 cabi_loop(inst, &table, passes[k]);
-                samples[k].push(t.elapsed().as_secs_f64() * 1e9 / (passes[k] * TABLE_LEN) as f64);
+                samples[k].push((thread_cpu_s() - t) * 1e9 / (passes[k] * TABLE_LEN) as f64);
             }
         }
         for (k, s) in samples.into_iter().enumerate() {
@@ -555,9 +566,9 @@ fn bench_lifecycle(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
     let passes = calibrate(o.sample, pairs);
     let samples = (0..o.repeats)
         .map(|_| {
-            let t = Instant::now();
+            let t = thread_cpu_s();
             pairs(passes);
-            t.elapsed().as_secs_f64() * 1e9 / passes as f64
+            (thread_cpu_s() - t) * 1e9 / passes as f64
         })
         .collect();
     rows.push(Row {
@@ -578,9 +589,9 @@ fn bench_lifecycle(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
     let passes = calibrate(o.sample, full);
     let samples = (0..o.repeats)
         .map(|_| {
-            let t = Instant::now();
+            let t = thread_cpu_s();
             full(passes);
-            t.elapsed().as_secs_f64() * 1e9 / passes as f64
+            (thread_cpu_s() - t) * 1e9 / passes as f64
         })
         .collect();
     rows.push(Row {
