@@ -343,7 +343,9 @@ impl DynamicStall {
     fn substeps(&self, h: f64, rate: f64) -> ModelResult<usize> {
         let stable = if rate > 0.0 { RK4_STABLE_RADIUS / rate } else { f64::INFINITY };
         let dt = self.params.max_step_s.min(stable);
-        let n = (h / dt).ceil().max(1.0);
+        // A relative slack of 1e-9 keeps the count from jumping when h is one ulp above a
+        // multiple of dt (a host passing t(k+1) - t(k) instead of its nominal step).
+        let n = (h / dt * (1.0 - 1e-9)).ceil().max(1.0);
         if !(n <= MAX_SUBSTEPS_PER_STEP) {
             return Err(ModelError(format!(
                 "communicationStepSize = {h} s would need {n:.3e} substeps of at most {dt:.3e} s \

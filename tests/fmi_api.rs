@@ -197,9 +197,16 @@ fn step_checks_communication_point_size_and_stop_time() {
 #[test]
 fn debug_logging_categories() {
     let f = Fmu::new();
-    let cats = [CString::new("logAll").unwrap()];
+    // With categories, exactly those are on (FMI 2.0, 2.1.5).
+    let cats = [CString::new("logStatusWarning").unwrap()];
     let ptrs: Vec<_> = cats.iter().map(|c| c.as_ptr()).collect();
     assert_eq!(fmi2SetDebugLogging(f.c, 1, 1, ptrs.as_ptr()), fmi2OK);
+    f.clear();
+    assert_eq!(f.step(0.0, H), fmi2Error);
+    assert!(f.messages().is_empty(), "logStatusError is off: {:?}", f.messages());
+    let cats = [CString::new("logAll").unwrap(), CString::new("logStatusError").unwrap()];
+    let ptrs: Vec<_> = cats.iter().map(|c| c.as_ptr()).collect();
+    assert_eq!(fmi2SetDebugLogging(f.c, 1, 2, ptrs.as_ptr()), fmi2OK);
     let bad = [CString::new("noSuchCategory %s %n").unwrap()];
     let bptrs: Vec<_> = bad.iter().map(|c| c.as_ptr()).collect();
     assert_eq!(fmi2SetDebugLogging(f.c, 1, 1, bptrs.as_ptr()), fmi2Error);

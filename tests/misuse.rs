@@ -875,3 +875,22 @@ fn crafted_state_with_non_finite_content_is_refused() {
         assert!(accepted.is_empty(), "{}: serialized states with impossible content were accepted: {accepted:?}", m.id);
     }
 }
+
+/// The two inquiry functions take no instance: callable at any time, before any instance
+/// and while instances in every state exist; they return the header's constants.
+#[test]
+fn inquiry_functions_any_time() {
+    let check = || {
+        // SAFETY: both return pointers to static NUL-terminated strings.
+        let platform = unsafe { std::ffi::CStr::from_ptr(fmi2GetTypesPlatform()) };
+        let version = unsafe { std::ffi::CStr::from_ptr(fmi2GetVersion()) };
+        assert_eq!(platform.to_str().unwrap(), "default");
+        assert_eq!(version.to_str().unwrap(), "2.0");
+    };
+    check();
+    for m in models() {
+        let held: Vec<_> = ALL_STATES.iter().map(|&s| in_state(&m, s)).collect();
+        check();
+        drop(held);
+    }
+}

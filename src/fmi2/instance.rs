@@ -184,9 +184,9 @@ impl Instance {
         Err(match other {
             Some(i) => {
                 let v = &d.variables[i];
-                format!("value reference {vr} is {} ({:?}), not a {accessor} variable", v.name, v.var_type)
+                format!("value reference {vr} is {} ({:?}), not one of the {accessor} variables", v.name, v.var_type)
             }
-            None => format!("unknown value reference {vr} for a {accessor} variable"),
+            None => format!("unknown value reference {vr} for {accessor} variables"),
         })
     }
 
@@ -224,7 +224,7 @@ impl Instance {
     // ---------------------------------------------------------------- setters
 
     /// Sets several values atomically: all are checked first, then all applied.
-    fn set_values<T: Copy>(
+    fn set_values<T: Copy + std::fmt::Display>(
         &mut self,
         ty: VarType,
         vrs: &[u32],
@@ -235,7 +235,7 @@ impl Instance {
         for (&vr, &value) in vrs.iter().zip(values) {
             let i = self.index(ty, vr)?;
             let v = &self.variables()[i];
-            self.settable(v)?;
+            self.settable(v).map_err(|e| format!("{} = {value}: {e}", v.name))?;
             check(&*self.model, v, i, value)?;
         }
         for (&vr, &value) in vrs.iter().zip(values) {

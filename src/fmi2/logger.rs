@@ -44,8 +44,10 @@ impl Logger {
         }
     }
 
-    /// fmi2SetDebugLogging: no categories means all of them. An unknown category
-    /// changes nothing and is reported as the error message.
+    /// fmi2SetDebugLogging (FMI 2.0, 2.1.5): on with no categories → every category;
+    /// on with categories → exactly those; off with no categories → none; off with
+    /// categories → those switched off. An unknown category changes nothing and is
+    /// reported as the error message.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
         if categories.is_empty() {
             self.enabled.iter_mut().for_each(|e| *e = on);
@@ -62,6 +64,9 @@ impl Logger {
                     ))
                 }
             }
+        }
+        if on {
+            self.enabled.iter_mut().for_each(|e| *e = false);
         }
         for i in indices {
             self.enabled[i] = on;

@@ -23,7 +23,6 @@ from conftest import (
     Approx,
     FMI2_ERROR,
     FMI2_OK,
-    Instance,
     REAL_OUTPUTS,
     harmonic_pitch,
     logged,

@@ -20,6 +20,8 @@ convergence check with the communication step is marked `full`.
 """
 
 import math
+import re
+import zipfile
 
 import numpy as np
 import pytest
@@ -225,3 +227,21 @@ def test_loops_converge_with_the_communication_step(fmu, key):
     for name in ("CL", "CM", "CD"):
         for f in (np.max, np.min):
             assert abs(f(coarse[name]) - f(fine[name])) < 3e-3, (key, name, f.__name__)
+
+
+# --------------------------------------------------------------------------- documentation
+
+
+def test_fmu_documentation_shows_the_validation_figures(fmu_path):
+    """documentation/index.html of the packaged FMU has a Validation section whose
+    figures are in the archive, next to it (scripts/build-fmu packages docs/fmu/DynamicStall/)."""
+    with zipfile.ZipFile(fmu_path) as z:
+        names = set(z.namelist())
+        html = z.read("documentation/index.html").decode("utf-8")
+    assert 'id="validation"' in html
+    section = html[html.index('id="validation"'):html.index('id="references"')]
+    images = re.findall(r'<img src="([^"]+)"', section)
+    assert len(images) >= 9, images
+    for image in images:
+        assert f"documentation/{image}" in names, f"{image} is linked but not in the FMU"
+        assert (vc.REPO / "docs" / "validation" / image.removeprefix("validation_")).is_file(), image

@@ -38,12 +38,13 @@ MODELS = ("modified", "petot")
 MOTIONS = ("pitch", "plunge")
 
 # Beyond the error of C(k) itself, the lift may differ by (i) the FMU's time
-# discretization (first order in the communication step: ≤ 0.0007 in |ΔC| at 2048
-# points per cycle, measured from the change between 1024 and 2048 points) and (ii) the
-# model's Mach-corrected noncirculatory coefficients s, k̃ at M = 0.05 (π and π/2 at
-# M = 0; they differ by 0.4 % and 0.5 %: ≤ 0.002 in |ΔC| at k = 1).
+# discretization, first order in the communication step: ≤ 0.0012 in |ΔC| at 2048
+# points per cycle (measured: the change of CL from 1024 to 2048 points, which for a
+# first-order error equals the error left at 2048), and (ii) the model's Mach-corrected
+# noncirculatory coefficients s, k̃ at M = 0.05 (π and π/2 at M = 0; 0.36 % and 0.49 %
+# smaller: ≤ 0.002 in |ΔC| at k = 1).
 ALLOWANCE_PER_K = 0.003
-ALLOWANCE_NUMERICAL = 0.001
+ALLOWANCE_NUMERICAL = 0.0015
 
 
 def largest_c_error(model: str) -> float:

@@ -1,0 +1,174 @@
+//! Whole sessions as a host runs them, for every model: the driver that `scripts/valgrind`
+//! runs under memcheck (with the misuse matrix and the random sequences), and the
+//! long run whose resident memory must stay flat.
+//!
+//! Truth: FMI 2.0 (the life cycle of an instance; fmi2FreeInstance frees everything,
+//! FMU states included; strings from fmi2GetString stay valid until the next call),
+//! SPEC.md (never crash, never leak state between instances).
+
+mod common;
+mod harness;
+
+use dynamic_stall::fmi2::exports::*;
+use dynamic_stall::fmi2::types::fmi2Status::*;
+use dynamic_stall::fmi2::types::*;
+use dynamic_stall::model::{Causality, VarType};
+use harness::*;
+use std::ffi::CStr;
+
+/// One complete session per model, through every kind of call and error path.
+#[test]
+fn full_lifecycle_of_every_model_with_states_and_errors() {
+    for m in models() {
+        // Failed instantiations allocate and free a logger on the way.
+        let mut wrong = m.clone();
+        wrong.guid = "{not-a-guid}".into();
+        assert!(Host::instantiate(&wrong, None, true).is_err());
+
+        let uri = c("file:///tmp/does%20not%20exist/resources/");
+        let host = Host::instantiate(&m, Some(&uri), true).expect("instantiate");
+        let cats = [c("logAll"), c("logStatusError"), c("logEvents")];
+        let ptrs: Vec<_> = cats.iter().map(|s| s.as_ptr()).collect();
+        host.ok(fmi2SetDebugLogging(host.c, FMI2_TRUE, ptrs.len(), ptrs.as_ptr()), "logging");
+        let unknown = [c("no %s such %n category")];
+        assert_eq!(fmi2SetDebugLogging(host.c, FMI2_TRUE, 1, &unknown[0].as_ptr()), fmi2Error);
+
+        // Parameters before initialization, all types.
+        for v in vars(m.desc, |v| v.causality == Causality::Parameter) {
+            let _ = host.set_to_current(v);
+        }
+        let mut s0 = null_mut();
+        host.ok(fmi2GetFMUstate(host.c, &mut s0), "state in Instantiated");
+        host.ok(fmi2SetupExperiment(host.c, FMI2_TRUE, 1e-6, 0.0, FMI2_TRUE, 10.0), "setup");
+        host.ok(fmi2EnterInitializationMode(host.c), "enter");
+        host.observe();
+        host.ok(fmi2ExitInitializationMode(host.c), "exit");
+
+        // Steps with every getter; strings read after further calls are still valid.
+        let strings: Vec<u32> = vars(m.desc, |v| v.var_type == VarType::String).map(|v| v.value_reference).collect();
+        let mut held: Vec<fmi2String> = vec![null(); strings.len()];
+        let mut states = Vec::new();
+        for k in 0..200 {
+            let t = host.time();
+            host.drive(t, 0);
+            host.ok(host.step(t, H), "step");
+            host.observe();
+            if !strings.is_empty() {
+                host.ok(fmi2GetString(host.c, strings.as_ptr(), strings.len(), held.as_mut_ptr()), "strings");
+                host.observe();
+                for p in &held {
+                    // SAFETY: valid until the next fmi2GetString on this instance.
+                    let _ = unsafe { CStr::from_ptr(*p) }.to_bytes().len();
+                }
+            }
+            if k % 50 == 0 {
+                let mut s = null_mut();
+                host.ok(fmi2GetFMUstate(host.c, &mut s), "get state");
+                states.push(s);
+            }
+            if k == 120 {
+                // Overwrite a held state in place.
+                host.ok(fmi2GetFMUstate(host.c, &mut states[0]), "overwrite state");
+            }
+        }
+        // Serialize, deserialize, set, free; a corrupt and a truncated copy.
+        let bytes = host.serialize_state(states[1]);
+        let mut copy = null_mut();
+        host.ok(fmi2DeSerializeFMUstate(host.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut copy), "deserialize");
+        host.ok(fmi2SetFMUstate(host.c, copy), "set");
+        let mut corrupt = bytes.clone();
+        corrupt[bytes.len() / 2] ^= 0x40;
+        let mut none = null_mut();
+        assert_eq!(fmi2DeSerializeFMUstate(host.c, corrupt.as_ptr() as *const fmi2Byte, corrupt.len(), &mut none), fmi2Error);
+        assert_eq!(fmi2DeSerializeFMUstate(host.c, bytes.as_ptr() as *const fmi2Byte, bytes.len() / 3, &mut none), fmi2Error);
+        assert!(none.is_null());
+        host.ok(fmi2FreeFMUstate(host.c, &mut copy), "free copy");
+
+        // Error paths: non-finite input, unknown reference, wrong type, wrong state, NULLs.
+        if let Some(v) = vars(m.desc, |v| v.causality == Causality::Input && v.var_type == VarType::Real).next() {
+            assert_eq!(host.set_real_vr(v.value_reference, f64::NAN), fmi2Error);
+        }
+        assert_eq!(host.get_real_vr(4_000_000).0, fmi2Error);
+        let real = vars(m.desc, |v| v.var_type == VarType::Real).next().unwrap().value_reference;
+        assert_eq!(host.get_int_vr(real).0, fmi2Error);
+        assert_eq!(fmi2EnterInitializationMode(host.c), fmi2Error);
+        assert_eq!(fmi2GetReal(host.c, null(), 1, null_mut()), fmi2Error);
+        assert_eq!(host.step(host.time() + 1.0, H), fmi2Error);
+        assert_eq!(host.step(host.time(), 1e9), fmi2Error, "past stopTime");
+        assert_eq!(fmi2GetDirectionalDerivative(host.c, null(), 0, null(), 0, null(), null_mut()), fmi2Error);
+        assert_eq!(fmi2GetRealOutputDerivatives(host.c, null(), 0, null(), null_mut()), fmi2Error);
+        let mut status = fmi2OK;
+        host.ok(fmi2GetStatus(host.c, FMI2_DO_STEP_STATUS, &mut status), "status");
+
+        // Back to the last good state, on, terminate, reset, a second run, free with states held.
+        host.ok(fmi2SetFMUstate(host.c, states[2]), "recover");
+        host.run(20, H, 0);
+        host.ok(fmi2Terminate(host.c), "terminate");
+        host.observe();
+        host.ok(fmi2Reset(host.c), "reset");
+        host.ok(fmi2SetFMUstate(host.c, s0), "pre-initialization state");
+        host.init(0.0, None);
+        host.run(50, H, 1);
+        let mut freed = states.pop().unwrap();
+        host.ok(fmi2FreeFMUstate(host.c, &mut freed), "free one");
+        assert_eq!(fmi2FreeFMUstate(host.c, &mut freed), fmi2OK, "freeing NULL again is ignored");
+        // The rest (s0 and three more) are freed by fmi2FreeInstance.
+    }
+}
+
+/// Resident set size of this process, in bytes (Linux /proc/self/statm).
+fn rss_bytes() -> u64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").expect("/proc/self/statm");
+    let pages: u64 = statm.split_whitespace().nth(1).unwrap().parse().unwrap();
+    pages * 4096
+}
+
+/// A host loop as a co-simulation runs it — set inputs, fmi2DoStep, get every output — for
+/// a million steps per model (DYNAMIC_STALL_FULL=1 or DS_MILLION_STEPS=1; 20 000 otherwise):
+/// the resident memory at the end equals that after the first 10 000 steps (within 256 KiB).
+#[test]
+fn long_run_keeps_resident_memory_flat() {
+    let long = ["DYNAMIC_STALL_FULL", "DS_MILLION_STEPS"].iter().any(|k| std::env::var(k).is_ok_and(|v| v == "1"));
+    let steps: usize = if long { 1_000_000 } else { 20_000 };
+    for m in models() {
+        let host = Host::initialized(&m, 0.0, None);
+        let inputs: Vec<_> = vars(m.desc, |v| v.causality == Causality::Input && v.var_type == VarType::Real).collect();
+        let outputs: Vec<u32> = vars(m.desc, |v| v.causality == Causality::Output && v.var_type == VarType::Real)
+            .map(|v| v.value_reference)
+            .collect();
+        let mut values = vec![0.0; outputs.len()];
+        let mut rss_early = 0;
+        let mut s = null_mut();
+        let started = std::time::Instant::now();
+        let mut t = 0.0;
+        for k in 0..steps {
+            for v in &inputs {
+                host.set_real_vr(v.value_reference, drive_value(v, t, 0));
+            }
+            let st = host.step(t, H);
+            assert_eq!(st, fmi2OK, "{}: step {k}: {:?}", m.id, host.last_error());
+            t += H;
+            assert_eq!(fmi2GetReal(host.c, outputs.as_ptr(), outputs.len(), values.as_mut_ptr()), fmi2OK);
+            if k % 1000 == 0 {
+                host.ok(fmi2GetFMUstate(host.c, &mut s), "state");
+                host.log.messages.lock().unwrap().clear();
+            }
+            if k == 10_000.min(steps / 2) {
+                rss_early = rss_bytes();
+            }
+        }
+        host.ok(fmi2FreeFMUstate(host.c, &mut s), "free");
+        let rss_end = rss_bytes();
+        let growth = rss_end as i64 - rss_early as i64;
+        println!(
+            "{}: {steps} steps in {:.1} s; resident memory {:.1} MiB after {} steps, {:.1} MiB at the end ({:+} KiB)",
+            m.id,
+            started.elapsed().as_secs_f64(),
+            rss_early as f64 / 1048576.0,
+            10_000.min(steps / 2),
+            rss_end as f64 / 1048576.0,
+            growth / 1024
+        );
+        assert!(growth < 256 * 1024, "{}: resident memory grew by {} KiB over {steps} steps", m.id, growth / 1024);
+    }
+}
