@@ -11,6 +11,7 @@
 //!
 //!   cargo bench --bench core                          all cases, 21 samples each
 //!   cargo bench --bench core -- --json out.json --repeats 31 --sample-ms 20
+//!   cargo bench --bench core -- modified/deep_stall    only the combinations containing that
 //!   cargo test --bench core                           one short smoke pass (what CI runs)
 //!
 //! Motion: pitch about the quarter chord θ(t) = θ0 + Δθ sin ωt with ω = 2kV/c, no plunge,
@@ -134,11 +135,14 @@ struct Options {
     json: Option<String>,
     /// true under `cargo test`: one tiny sample of each, to prove the benches run.
     smoke: bool,
+    /// Only the model/case combinations whose "model/case" contains one of these.
+    filters: Vec<String>,
 }
 
 impl Options {
     fn parse() -> Options {
-        let mut o = Options { repeats: 21, sample: Duration::from_millis(20), json: None, smoke: true };
+        let mut o =
+            Options { repeats: 21, sample: Duration::from_millis(20), json: None, smoke: true, filters: Vec::new() };
         let mut args = std::env::args().skip(1);
         while let Some(a) = args.next() {
             let mut value = |what: &str| args.next().unwrap_or_else(|| panic!("{a} needs {what}"));
@@ -148,7 +152,8 @@ impl Options {
                 "--repeats" => o.repeats = value("a count").parse().expect("--repeats N"),
                 "--sample-ms" => o.sample = Duration::from_millis(value("ms").parse().expect("--sample-ms MS")),
                 "--json" => o.json = Some(value("a path")),
-                _ => {} // cargo's own flags and filters
+                f if !f.starts_with('-') => o.filters.push(f.to_string()),
+                _ => {} // cargo's own flags
             }
         }
         if o.smoke {
@@ -225,6 +230,10 @@ fn main() {
     let mut results: Vec<Measurement> = Vec::new();
     for case in CASES {
         for (model_name, kind, code) in MODELS {
+            let key = format!("{model_name}/{}", case.name);
+            if !opts.filters.is_empty() && !opts.filters.iter().any(|f| key.contains(f.as_str())) {
+                continue;
+            }
             let config = AeroConfig { model: kind, ..AeroConfig::default() };
             let table = case.table(&config);
             let motions: Vec<Motion> = table.iter().map(|sm| sm.at(0.0)).collect();

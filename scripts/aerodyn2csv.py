@@ -216,7 +216,7 @@ def main(argv=None) -> int:
     ap.add_argument("-o", "--out", help="CSV to write (default: the input's name with .csv)")
     ap.add_argument("--table", type=int, default=1, help="which table of a multi-table file (1-based; default 1)")
     ap.add_argument("--alpha-range", type=_range, metavar="LO:HI",
-                    help="keep only the rows with LO <= alpha <= HI deg (default: all)")
+                    help="keep only the rows with LO <= alpha <= HI deg, written --alpha-range=-30:30 (default: all)")
     ap.add_argument("--col-alpha", type=int, default=1, help="column of alpha (AeroDyn InCol_Alfa; default 1)")
     ap.add_argument("--col-cl", type=int, default=2, help="column of Cl (InCol_Cl; default 2)")
     ap.add_argument("--col-cd", type=int, default=3, help="column of Cd (InCol_Cd; default 3)")

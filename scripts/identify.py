@@ -491,10 +491,11 @@ class FitResult:
     weakest: dict = field(default_factory=dict)  # per load: {name: component} of the weakest direction
     curves: dict = field(default_factory=dict)  # (loop, 'start'|'fitted') -> model cycle
 
-    def start_values(self, model: str, loops) -> dict:
-        """JSON-able start values for fmpy.simulate_fmu: the coefficients, and the static-data
-        settings they belong to."""
+    def start_values(self, model: str, loops, fixed=None) -> dict:
+        """JSON-able start values for fmpy.simulate_fmu: the coefficients, the static-data
+        settings they belong to, and the parameters held with --set (`fixed`)."""
         values = {n: float(v) for n, v in self.fitted.items()}
+        values.update(fixed or {})
         values["model"] = ENUMS["model"][model]
         airfoils = {(l.airfoil, l.polar_file) for l in loops}
         if len(airfoils) == 1:
@@ -891,8 +892,8 @@ example (McAlister et al. 1982, frame 9217):
     ap.add_argument("--loop", action="append", required=True, metavar="SPEC", help="a measured loop to fit (keys below)")
     ap.add_argument("--predict", action="append", default=[], metavar="SPEC",
                     help="a measured loop not fitted, only compared (paper defaults vs fitted); repeatable")
-    for key, help_ in (("mach", "Mach number"), ("k", "reduced frequency"), ("mean", "mean angle, deg"),
-                       ("amplitude", "amplitude, deg")):
+    for key, help_ in (("mach", "Mach number"), ("k", "reduced frequency"), ("mean", "mean angle (deg)"),
+                       ("amplitude", "amplitude (deg)")):
         ap.add_argument(f"--{key}", type=float, help=f"{help_} of every loop that does not give it")
     ap.add_argument("--motion", choices=("sin", "cos"), default="sin", help="default motion (default sin)")
     ap.add_argument("--semichord", type=float, default=0.2, help="default semichord b, m (default 0.2)")
@@ -982,7 +983,7 @@ def main(argv=None) -> int:
                 print(f"{'loop':<12} {'coef':<5} {'RMS start':>10} {'RMS fitted':>11}")
                 for key in rms["start"]:
                     print(f"{key[0]:<12} {key[1]:<5} {rms['start'][key]:>10.4f} {rms['fitted'][key]:>11.4f}")
-            values = result.start_values(args.model, loops)
+            values = result.start_values(args.model, loops, fixed)
             out = pathlib.Path(args.json)
             out.parent.mkdir(parents=True, exist_ok=True)
             out.write_text(json.dumps(values, indent=2) + "\n")

@@ -240,7 +240,7 @@ def figure_fig7(runs, out_dir, written):
 
 
 def md_table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---:" if i else "---" for i in range(len(header))) + "|"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(lines)
 
@@ -382,6 +382,9 @@ def main(argv=None):
         clmin_measured=float(np.min(vc.read_measured("frame9217").cl[:, 1])),
         cm_errors=percent_range(cm_errors), cd_errors=percent_range(cd_errors), drag_table=drag_table, case_table=case_table, tau_table=tau_table,
         convergence_table=convergence_table, ppc=ppc, fine=4 * ppc,
+        cd6_min=runs[("steady6_theta6_phi0", "modified")].last_cycle()["CD"].min(),
+        cd6_max=runs[("steady6_theta6_phi0", "modified")].last_cycle()["CD"].max(),
+        cd_fig3_min=runs[("pitch_k0.1", "modified")].last_cycle()["CD"].min(),
         plunge_paper=paper_runs[("naca23010_plunge", "modified")].last_cycle()["CL"].max(),
         plunge_paper_substeps=substep_check["CL"].max(),
         plunge_fine=convergence[1][4].split(" / ")[0],
@@ -420,8 +423,8 @@ The cases are defined in `tests/python/validation_cases.py`.
 1. **τ = Vt/b when V varies (Figs. 5–7).** Read as τ = V0 t/b with the mean velocity V0: every
    motion is harmonic in t at ω = k V0/b (Figs. 5–6: ω = 0.314·6/0.2 = 9.42 rad/s). Why: the
    experiment the paper compares with (its ref. 9) drives V and θ with a cam as harmonic
-   functions of t, and k is then the reduced frequency on the mean speed; Fig. 7 gives the
-   motion in t directly (ω = 25 rad/s, k = ωb/V0 = 0.05), which confirms the reading. The
+   functions of t, and k is then the reduced frequency on the mean speed; Fig. 7's pulsating
+   case is written in t directly with k = ωb/V0 (ω = 25 rad/s, k = 0.05), the same convention. The
    alternative τ = (1/b)∫V dt (the distance travelled in semichords) makes V and θ harmonic in
    τ, not in t, and the period 1/√(1 − 0.356²) = 1.07 times longer; it is implemented too
    (`TauIntegral`), its loops close as well and it changes the loops little (table below, and
@@ -512,7 +515,17 @@ slowest attached-flow mode) + 2. "Time past θd": fraction of the cycle with |α
 ![Fig. 7](fig7_pitch_plunge_pulsating.png)
 
 The paper's measured data of Figs. 4–6 (its refs. 13 and 9) are not in the repository; those
-figures show the two models only.
+figures show the two models only. Moment and drag follow the same equations (4–7) in both
+models and do not depend on the lift states, so their curves coincide.
+
+**Observation: attached-flow drag and the σd reading.** Below stall the drag state Γd2 is never
+forced, so CD = CdL + σd bẆ0/V² exactly, with σd = 0.003θ (θ in degrees, the core's reading of
+σd = 0.003θ − 0.04|ΔCz|, `docs/models.md` §3). In Fig. 6a with θ0 = 6 deg (never stalled) this
+term makes the drag loop span CD = {cd6_min:.3f} … {cd6_max:.3f} around CdL = 0.008 — negative on the
+downstroke; in Fig. 3c (k = 0.1) the loop dips to {cd_fig3_min:.3f}. With θ in radians the term would
+be 57 times smaller and the attached-flow drag would stay at 0.008 ± 0.001. The paper reports
+"very good correlation" of Fig. 6 with the measured drag; its figure is not in our text copy of
+the paper, so it remains the place to check the degree reading against.
 
 Reading of τ in pulsating flow (modified model, {ppc} points per cycle):
 

@@ -359,19 +359,35 @@ pub fn distance_weights(system: &Aeroelastic) -> CombinedState {
     s
 }
 
+/// How Benettin's estimate is run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BenettinSettings {
+    /// Output step (s).
+    pub step_s: f64,
+    /// Discarded time before the neighbour is started (s).
+    pub transient_s: f64,
+    /// Averaging time (s).
+    pub averaging_s: f64,
+    /// Steps between renormalizations.
+    pub renorm_steps: usize,
+    /// Weighted distance the neighbour is kept at.
+    pub d0: f64,
+    /// Number of equal sub-estimates, for the spread.
+    pub blocks: usize,
+}
+
+impl Default for BenettinSettings {
+    /// The paper's step; renormalized every 10 steps (0.0314 s); d0 = 1e-7.
+    fn default() -> Self {
+        Self { step_s: 0.00314, transient_s: 50.0, averaging_s: 200.0, renorm_steps: 10, d0: 1e-7, blocks: 5 }
+    }
+}
+
 /// Benettin's estimate: run `transient_s` from `x0`, then follow a neighbour at weighted
 /// distance `d0` (first displaced in ϕ), renormalizing it back to `d0` every `renorm_steps`
-/// steps of `h` and summing the logarithms of the growth, for `averaging_s` seconds.
-pub fn benettin(
-    system: &Aeroelastic,
-    x0: CombinedState,
-    h: f64,
-    transient_s: f64,
-    averaging_s: f64,
-    renorm_steps: usize,
-    d0: f64,
-    blocks: usize,
-) -> Benettin {
+/// steps and summing the logarithms of the growth, for `averaging_s` seconds.
+pub fn benettin(system: &Aeroelastic, x0: CombinedState, settings: &BenettinSettings) -> Benettin {
+    let BenettinSettings { step_s: h, transient_s, averaging_s, renorm_steps, d0, blocks } = *settings;
     let weights = distance_weights(system);
     let norm = |d: &CombinedState| d.component_mul(&weights).norm();
     let mut out = Benettin {

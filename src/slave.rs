@@ -614,7 +614,7 @@ impl Model for DynamicStall {
             let alpha_deg = loads.alpha_eff_rad.to_degrees();
             let message = match self.config.polar.as_deref() {
                 Some(p) => format!(
-                    "alpha_eff = {alpha_deg:.2} deg at t = {} s is outside the angles of polar_file {} \
+                    "alpha_eff = {alpha_deg:.6} deg at t = {} s is outside the angles of polar_file {} \
                      ({} to {} deg): the table is clamped to its end values (warned once)",
                     t + h,
                     p.file,

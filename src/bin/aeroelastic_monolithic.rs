@@ -7,7 +7,7 @@ use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
 use dynamic_stall::aero::ModelKind;
-use dynamic_stall::aeroelastic::{benettin, simulate, Aeroelastic, DivergenceBounds};
+use dynamic_stall::aeroelastic::{benettin, simulate, Aeroelastic, BenettinSettings, DivergenceBounds};
 use dynamic_stall::section::SectionState;
 
 const USAGE: &str = "\
@@ -160,7 +160,15 @@ fn run(o: &Options) -> Result<(), String> {
     sys.aero.validate().map_err(|e| e.0)?;
     let x0 = Aeroelastic::initial(SectionState::new(o.plunge_start, 0.0, o.twist_start, 0.0));
     if o.benettin {
-        let b = benettin(&sys, x0, o.step, o.transient, o.averaging, o.renorm_steps, o.d0, o.blocks);
+        let settings = BenettinSettings {
+            step_s: o.step,
+            transient_s: o.transient,
+            averaging_s: o.averaging,
+            renorm_steps: o.renorm_steps,
+            d0: o.d0,
+            blocks: o.blocks,
+        };
+        let b = benettin(&sys, x0, &settings);
         let blocks: Vec<String> = b.block_exponents_per_s.iter().map(|x| json_number(*x)).collect();
         let (dt, dw) = diverged_json(&b.diverged);
         println!(

@@ -1,0 +1,128 @@
+"""The measurements behind docs/aeroelastic.md, one subcommand each:
+
+  coupling   3.63 Hz amplitudes: implicit and explicit co-simulation vs the monolithic RK4
+             (at the paper's step and at 1/8 of it), 0 % and 3 %, both models
+  steps      7 % and 8 %: the paper's plain RK4 and the stability-substepped RK4 at the
+             paper's step, halved and quartered (bounded? statistics)
+  route      the modified model from 3 % to 5 % (monolithic): period and Benettin exponent
+  lyapunov   5 %: Benettin's estimate against the step and the averaging time, and the
+             paper's two-trajectory slope against its fit window (co-simulation)
+
+Run: PYTHONPATH=scripts .venv/bin/python -m dscosim.study SUBCOMMAND
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from . import aeroelastic as ae
+from . import analysis as an
+
+F = ae.FORCING_HZ
+T = ae.PERIOD_S
+
+
+def first_harmonic(c, transient):
+    w = c["t"] >= transient
+    _, ah, _ = an.harmonic_fit(c["t"][w], c["h"][w], [F, 2 * F, 3 * F])
+    _, ap, _ = an.harmonic_fit(c["t"][w], c["phi"][w], [F, 2 * F, 3 * F])
+    return ah, ap
+
+
+def coupling(duration=20.0, transient=10.0):
+    print(f"3.63 Hz (and 7.26 Hz) amplitudes over t in [{transient}, {duration}] s, step {ae.STEP_S} s\n")
+    for model in ("modified", "quasi_steady"):
+        for cg in (0.0, 0.03):
+            ref = ae.monolithic(model=model, cg_offset=cg, duration=duration, step=ae.STEP_S / 8,
+                                extra_args=["--every", "8"])
+            rh, rp = first_harmonic(ref, transient)
+            rows = [("monolithic, step/8 (reference)", rh, rp, None)]
+            m = ae.monolithic(model=model, cg_offset=cg, duration=duration)
+            rows.append(("monolithic, step", *first_harmonic(m, transient), None))
+            for coupling_ in ("implicit", "explicit"):
+                t0 = time.time()
+                r = ae.run(duration, model=model, cg_offset=cg, coupling=coupling_)
+                el = time.time() - t0
+                rows.append((f"{coupling_} co-simulation", *first_harmonic(ae.as_columns(r), transient),
+                             (r.iterations.mean(), r.iterations.max(), r.unconverged_steps, el)))
+            print(f"{model}, {100 * cg:g} %:")
+            for name, ah, ap, info in rows:
+                extra = "" if info is None else (f"  iterations/step {info[0]:.2f} (max {info[1]}, unconverged "
+                                                 f"{info[2]}), {info[3]:.1f} s wall")
+                print(f"  {name:32} h1 {ah[0]:.5f} ({ah[0] / rh[0] - 1:+.2e})  phi1 {ap[0]:.5f} "
+                      f"({ap[0] / rp[0] - 1:+.2e})  h2 {ah[1]:.5f} ({ah[1] / rh[1] - 1:+.2e})  phi2 {ap[1]:.5f} "
+                      f"({ap[1] / rp[1] - 1:+.2e}){extra}")
+            print()
+
+
+def steps(duration=200.0):
+    print(f"monolithic RK4, modified model, {duration:g} s; statistics over t >= 20 s\n")
+    for cg in (0.06, 0.07, 0.08):
+        for label, step, plain in (("0.00314 plain (paper)", ae.STEP_S, True),
+                                   ("0.00157 plain", ae.STEP_S / 2, True),
+                                   ("0.000785 plain", ae.STEP_S / 4, True),
+                                   ("0.00314 substepped", ae.STEP_S, False),
+                                   ("0.00157 substepped", ae.STEP_S / 2, False),
+                                   ("0.000785 substepped", ae.STEP_S / 4, False)):
+            m = ae.monolithic(cg_offset=cg, duration=duration, step=step, plain_rk4=plain)
+            s = m["summary"]
+            w = m["t"] >= 20.0
+            if s["diverged_at_s"] is not None:
+                print(f"  {100 * cg:g} %  {label:22} DIVERGED at t = {s['diverged_at_s']:.3f} s")
+                continue
+            print(f"  {100 * cg:g} %  {label:22} bounded; substeps max {s['substeps_max']}; "
+                  f"mean h {np.mean(m['h'][w]):+.3f} m, rms h {np.std(m['h'][w]):.3f} m, max|h| "
+                  f"{np.max(np.abs(m['h'][w])):.3f} m; rms phi {np.std(m['phi'][w]):.4f} rad, max|phi| "
+                  f"{np.max(np.abs(m['phi'][w])):.3f} rad")
+        b1 = ae.benettin(cg_offset=cg, step=ae.STEP_S)
+        b2 = ae.benettin(cg_offset=cg, step=ae.STEP_S / 2, renorm_steps=20)
+        print(f"  {100 * cg:g} %  Benettin (substepped): {b1['lyapunov_per_s']:.3f} /s at 0.00314 s, "
+              f"{b2['lyapunov_per_s']:.3f} /s at 0.00157 s\n")
+
+
+def route():
+    print("modified model, monolithic RK4 at 0.00314 s (substepped): 120 s, analysed after 60 s\n")
+    for cg in (0.0, 0.03, 0.035, 0.037, 0.038, 0.04, 0.041, 0.042, 0.044, 0.046, 0.048, 0.05, 0.055, 0.06):
+        m = ae.monolithic(cg_offset=cg, duration=120.0)
+        w = m["t"] >= 60.0
+        n, mm = an.detect_period(m["t"][w], [m["h"][w], m["phi"][w]], [m["hd"][w], m["phid"][w]], T)
+        b = ae.benettin(cg_offset=cg)
+        print(f"  {100 * cg:5.1f} %: period {str(n):>4} (mismatch after one period {mm[1]:.2e}), "
+              f"Benettin {b['lyapunov_per_s']:+.3f} /s")
+
+
+def lyapunov():
+    print("5 %, Benettin (monolithic), renormalized every 0.0314 s, d0 = 1e-7, transient 50 s:")
+    for step in (ae.STEP_S, ae.STEP_S / 2, ae.STEP_S / 4, ae.STEP_S / 8):
+        for averaging in (200.0, 1000.0):
+            b = ae.benettin(cg_offset=0.05, step=step, averaging=averaging, renorm_steps=round(0.0314 / step))
+            blocks = b["block_exponents_per_s"]
+            print(f"  step {step:.6f} s, {averaging:g} s: {b['lyapunov_per_s']:.3f} /s "
+                  f"(5 blocks: {min(blocks):.2f}..{max(blocks):.2f})")
+    print("\n5 %, the paper's two trajectories (implicit co-simulation, phi(0) = 0 and 0.01), 30 s:")
+    a = ae.run(30.0, cg_offset=0.05)
+    b = ae.run(30.0, cg_offset=0.05, twist_start=0.01)
+    for var, name in (("section.twist", "pitch"), ("section.plunge", "heave")):
+        est = an.two_trajectory_lyapunov(a.time, a[var], b[var], 0.01, T)
+        print(f"  {name}: automatic window {est['fit_window_s'][0]:.2f}..{est['fit_window_s'][1]:.2f} s: "
+              f"{est['slope_per_s']:.3f} /s; saturates at ln|D/delta| = {est['final_ln_ratio']:.2f}")
+        for window in ((T, 2.0), (T, 3.0), (0.5, 2.5), (1.0, 3.0), (T, 5.0)):
+            e = an.two_trajectory_lyapunov(a.time, a[var], b[var], 0.01, T, window)
+            print(f"     window {window[0]:.2f}..{window[1]:.2f} s: {e['slope_per_s']:.3f} /s")
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    commands = {"coupling": coupling, "steps": steps, "route": route, "lyapunov": lyapunov}
+    if not argv or argv[0] not in commands:
+        print(__doc__)
+        return 2
+    commands[argv[0]]()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
