@@ -374,20 +374,22 @@ pub struct BenettinSettings {
     pub d0: f64,
     /// Number of equal sub-estimates, for the spread.
     pub blocks: usize,
+    /// The component of the combined state displaced to start the neighbour (2: ϕ).
+    pub displaced: usize,
 }
 
 impl Default for BenettinSettings {
     /// The paper's step; renormalized every 10 steps (0.0314 s); d0 = 1e-7.
     fn default() -> Self {
-        Self { step_s: 0.00314, transient_s: 50.0, averaging_s: 200.0, renorm_steps: 10, d0: 1e-7, blocks: 5 }
+        Self { step_s: 0.00314, transient_s: 50.0, averaging_s: 200.0, renorm_steps: 10, d0: 1e-7, blocks: 5, displaced: 2 }
     }
 }
 
 /// Benettin's estimate: run `transient_s` from `x0`, then follow a neighbour at weighted
-/// distance `d0` (first displaced in ϕ), renormalizing it back to `d0` every `renorm_steps`
+/// distance `d0` (first displaced in one component, ϕ by default), renormalizing it back to `d0` every `renorm_steps`
 /// steps and summing the logarithms of the growth, for `averaging_s` seconds.
 pub fn benettin(system: &Aeroelastic, x0: CombinedState, settings: &BenettinSettings) -> Benettin {
-    let BenettinSettings { step_s: h, transient_s, averaging_s, renorm_steps, d0, blocks } = *settings;
+    let BenettinSettings { step_s: h, transient_s, averaging_s, renorm_steps, d0, blocks, displaced } = *settings;
     let weights = distance_weights(system);
     let norm = |d: &CombinedState| d.component_mul(&weights).norm();
     let mut out = Benettin {
@@ -410,7 +412,8 @@ pub fn benettin(system: &Aeroelastic, x0: CombinedState, settings: &BenettinSett
         }
     }
     let mut y = x;
-    y[2] += d0 / weights[2];
+    let k = displaced.min(N_COMBINED - 1);
+    y[k] += d0 / weights[k];
     let renorm_steps = renorm_steps.max(1);
     let n_intervals = ((averaging_s / h).round() as usize / renorm_steps).max(1);
     let blocks = blocks.clamp(1, n_intervals);
@@ -495,6 +498,29 @@ mod tests {
         assert!(e1 < 1e-3, "{e1}");
         let order = (e1 / e2).log2();
         assert!((order - 4.0).abs() < 0.3, "order {order} ({e1}, {e2})");
+    }
+
+    /// Truth: for a linear system the largest Lyapunov exponent is the largest real part of
+    /// its eigenvalues. Without air, with viscous damping and x_cg = 3 %, those of the
+    /// section's state matrix (quasi-steady aerodynamics: no aerodynamic states either).
+    #[test]
+    fn benettin_recovers_the_decay_rate_of_a_linear_section() {
+        let mut sys = Aeroelastic::paper(ModelKind::QuasiSteady, 0.03);
+        sys.aero.air_density_kgpm3 = 0.0;
+        sys.section.plunge_damping_nspm = 10.0;
+        sys.section.twist_damping_nmsprad = 0.5;
+        // Displaced in h: the least damped mode is mostly plunge, so the neighbour lies along it
+        // from the start (displaced in ϕ it would first decay with the twist mode for a while).
+        let settings = BenettinSettings { transient_s: 1.0, averaging_s: 20.0, displaced: 0, ..Default::default() };
+        let b = benettin(&sys, Aeroelastic::initial(SectionState::new(0.01, 0.0, 0.0, 0.0)), &settings);
+        let (a, _) = sys.section.state_space();
+        let exact = a.complex_eigenvalues().iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+        assert!(b.diverged.is_none(), "{:?}", b.diverged);
+        // The first block carries the one-time growth of the distance while the neighbour's
+        // displacement (in h alone) takes the shape of the mode; the later ones do not.
+        let later = &b.block_exponents_per_s[1..];
+        let mean = later.iter().sum::<f64>() / later.len() as f64;
+        assert!((mean / exact - 1.0).abs() < 0.03, "{mean} vs {exact} (blocks {:?})", b.block_exponents_per_s);
     }
 
     /// Truth: a section with negative damping grows without bound; the run reports it as

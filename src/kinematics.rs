@@ -5,19 +5,28 @@
 
 use crate::aero::Motion;
 
-/// One sampled input and its first two time derivatives at a communication point.
+/// One sampled input and its first three time derivatives at a communication point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Channel {
     pub value: f64,
     pub rate: f64,
     pub acc: f64,
+    /// Third derivative (estimated from the previous step's acceleration; 0 if unknown):
+    /// without it the accelerations, which drive the ONERA states directly, would be
+    /// held over a step, an error of first order in the step.
+    pub jerk: f64,
 }
 
 impl Channel {
     /// `(value, rate, acc)` at `s` seconds after the communication point.
     #[inline]
     pub fn at(&self, s: f64) -> (f64, f64, f64) {
-        (self.value + s * (self.rate + 0.5 * s * self.acc), self.rate + s * self.acc, self.acc)
+        let j = self.jerk;
+        (
+            self.value + s * (self.rate + s * (0.5 * self.acc + s * j / 6.0)),
+            self.rate + s * (self.acc + 0.5 * s * j),
+            self.acc + s * j,
+        )
     }
 }
 
@@ -49,11 +58,12 @@ impl StepMotion {
     }
 
     /// From the rate inputs, as given (`rates=inputs`); velocity has no second rate input.
+    /// The highest derivatives (jerk of pitch and plunge, dV̇/dt) are set by the caller.
     pub fn from_inputs(m: &Motion) -> Self {
         Self {
-            pitch: Channel { value: m.pitch_rad, rate: m.pitch_rate_radps, acc: m.pitch_acc_radps2 },
-            plunge: Channel { value: m.plunge_m, rate: m.plunge_vel_mps, acc: m.plunge_acc_mps2 },
-            velocity: Channel { value: m.velocity_mps, rate: m.velocity_rate_mps2, acc: 0.0 },
+            pitch: Channel { value: m.pitch_rad, rate: m.pitch_rate_radps, acc: m.pitch_acc_radps2, jerk: 0.0 },
+            plunge: Channel { value: m.plunge_m, rate: m.plunge_vel_mps, acc: m.plunge_acc_mps2, jerk: 0.0 },
+            velocity: Channel { value: m.velocity_mps, rate: m.velocity_rate_mps2, acc: 0.0, jerk: 0.0 },
         }
     }
 }
@@ -143,8 +153,12 @@ mod tests {
     /// Truth: a Taylor polynomial of a quadratic is the quadratic.
     #[test]
     fn channel_follows_its_rates() {
-        let c = Channel { value: 1.0, rate: 2.0, acc: -4.0 };
+        let c = Channel { value: 1.0, rate: 2.0, acc: -4.0, jerk: 0.0 };
         let (x, v, a) = c.at(0.5);
         assert_eq!((x, v, a), (1.0 + 1.0 - 0.5, 0.0, -4.0));
+        // and a cubic is its Taylor polynomial: x = t^3 from t = 1.
+        let c = Channel { value: 1.0, rate: 3.0, acc: 6.0, jerk: 6.0 };
+        let (x, v, a) = c.at(0.5);
+        assert!((x - 1.5f64.powi(3)).abs() < 1e-15 && (v - 3.0 * 1.5 * 1.5).abs() < 1e-15 && (a - 9.0).abs() < 1e-15);
     }
 }

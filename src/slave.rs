@@ -32,6 +32,15 @@ enum CurrentMotion {
     EndOfStep(Motion),
 }
 
+/// The highest-order rate inputs at the start of the previous step (`rates=inputs`):
+/// pitch_acceleration, plunge_acceleration, velocity_rate, for their time derivatives.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct PreviousRates {
+    t: f64,
+    value: [f64; 3],
+    valid: bool,
+}
+
 /// Derivatives of the sampled inputs that the host set for the next step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct HostDerivatives {
@@ -58,6 +67,7 @@ pub struct DynamicStall {
     /// The inputs as the host set them (rate inputs included).
     inputs: Motion,
     host_derivatives: HostDerivatives,
+    previous_rates: PreviousRates,
     /// Past samples of pitch, plunge, velocity for `rates=differentiate`.
     history: [History; 3],
     states: AeroState,
@@ -213,6 +223,7 @@ impl DynamicStall {
             polar_file: String::new(),
             inputs,
             host_derivatives: HostDerivatives::default(),
+            previous_rates: PreviousRates::default(),
             history: [History::default(); 3],
             states: AeroState::zeros(),
             current: CurrentMotion::FromInputs,
@@ -235,6 +246,18 @@ impl DynamicStall {
     /// The motion polynomials of a step that starts now at `t`.
     fn step_motion(&self, t: f64) -> StepMotion {
         let mut sm = StepMotion::from_inputs(&self.inputs);
+        if self.rates == RatesMode::Inputs {
+            // Backward differences of the highest rate inputs: jerk of pitch and plunge,
+            // dV̇/dt of the velocity (second order in the step instead of first).
+            let p = &self.previous_rates;
+            let dt = t - p.t;
+            if p.valid && dt > 0.0 {
+                let i = &self.inputs;
+                sm.pitch.jerk = (i.pitch_acc_radps2 - p.value[0]) / dt;
+                sm.plunge.jerk = (i.plunge_acc_mps2 - p.value[1]) / dt;
+                sm.velocity.acc = (i.velocity_rate_mps2 - p.value[2]) / dt;
+            }
+        }
         if self.rates == RatesMode::Differentiate {
             let channels = [&mut sm.pitch, &mut sm.plunge, &mut sm.velocity];
             for (k, ch) in channels.into_iter().enumerate() {
@@ -605,6 +628,9 @@ impl Model for DynamicStall {
             }
         }
         self.host_derivatives = HostDerivatives::default();
+        let i = &self.inputs;
+        self.previous_rates =
+            PreviousRates { t, value: [i.pitch_acc_radps2, i.plunge_acc_mps2, i.velocity_rate_mps2], valid: true };
         self.current = CurrentMotion::EndOfStep(end);
         self.loads = Some(loads);
         self.substeps_last_step = n as i32;
@@ -663,6 +689,9 @@ impl Model for DynamicStall {
                 w.bool(self.host_derivatives.set[k][o]);
             }
         }
+        w.f64(self.previous_rates.t);
+        w.f64s(&self.previous_rates.value);
+        w.bool(self.previous_rates.valid);
         for hist in &self.history {
             w.f64s(&hist.t);
             w.f64s(&hist.x);
@@ -738,6 +767,9 @@ impl Model for DynamicStall {
                 next.host_derivatives.set[k][o] = r.bool()?;
             }
         }
+        next.previous_rates.t = r.f64()?;
+        r.f64s(&mut next.previous_rates.value)?;
+        next.previous_rates.valid = r.bool()?;
         for hist in next.history.iter_mut() {
             r.f64s(&mut hist.t)?;
             r.f64s(&mut hist.x)?;

@@ -894,3 +894,24 @@ fn inquiry_functions_any_time() {
         drop(held);
     }
 }
+
+/// fmi2SetDebugLogging(fmi2True, ["logAll"]): logAll is the standard's category for "all
+/// messages" (FMI 2.0 §2.4.5, LogCategories), so errors are still reported; switching
+/// only logStatusError on reports errors but not the logAll call trace.
+#[test]
+fn log_all_means_all_messages() {
+    for m in models() {
+        let host = Host::initialized(&m, 0.0, None);
+        for (category, expect_trace) in [("logAll", true), ("logStatusError", false)] {
+            let name = c(category);
+            host.ok(fmi2SetDebugLogging(host.c, FMI2_TRUE, 1, &name.as_ptr()), category);
+            host.clear();
+            assert_eq!(host.step(host.time() + 1.0, H), fmi2Error);
+            assert!(host.last_error().is_some_and(|e| e.contains("currentCommunicationPoint")), "{}: {category}: {:?}", m.id, host.messages());
+            host.clear();
+            host.run(1, H, 0);
+            let traced = host.messages().iter().any(|x| x.1 == "logAll");
+            assert_eq!(traced, expect_trace, "{}: {category}: {:?}", m.id, host.messages());
+        }
+    }
+}

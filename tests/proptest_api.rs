@@ -205,8 +205,10 @@ struct Run<'a> {
     errors: usize,
     steps: usize,
     recoveries: usize,
-    /// Whether logStatusError is on (fmi2SetDebugLogging(fmi2False, 0, NULL) switches it off).
-    errors_logged: bool,
+    /// The switches of logStatusError and logAll, as fmi2SetDebugLogging sets them (an
+    /// error message is sent when either is on): on with categories → exactly those on.
+    error_switch: bool,
+    all_switch: bool,
 }
 
 /// What one model's run of sequences did (for docs/reliability.md).
@@ -250,7 +252,8 @@ impl<'a> Run<'a> {
             errors: 0,
             steps: 0,
             recoveries: 0,
-            errors_logged: true,
+            error_switch: true,
+            all_switch: false,
         }
     }
 
@@ -463,16 +466,26 @@ impl<'a> Run<'a> {
                 None => {
                     let st = fmi2SetDebugLogging(c, *on as i32, 0, null());
                     if st == fmi2OK {
-                        self.errors_logged = *on;
+                        (self.error_switch, self.all_switch) = (*on, *on);
                     }
                     st
                 }
                 Some(i) => {
-                    let names = ["logAll", "logEvents", "logStatusWarning", "noSuchCategory"];
-                    let name = self::c(names[i.index(names.len())]);
+                    let names = ["logAll", "logEvents", "logStatusWarning", "logStatusError", "noSuchCategory"];
+                    let chosen = names[i.index(names.len())];
+                    let name = self::c(chosen);
                     let p = name.as_ptr();
-                    // Errors must stay visible to the test: logStatusError is never switched off.
-                    fmi2SetDebugLogging(c, *on as i32, 1, &p)
+                    let st = fmi2SetDebugLogging(c, *on as i32, 1, &p);
+                    if st == fmi2OK {
+                        let (error, all) = (chosen == "logStatusError", chosen == "logAll");
+                        if *on {
+                            (self.error_switch, self.all_switch) = (error, all);
+                        } else {
+                            self.error_switch &= !error;
+                            self.all_switch &= !all;
+                        }
+                    }
+                    st
                 }
             },
             Op::Status(kind) => {
@@ -532,7 +545,7 @@ impl<'a> Run<'a> {
             if after != before {
                 return Err(fail(format!("{op:?} returned fmi2Error and changed the instance: {:?}", self.host.messages())));
             }
-            if self.errors_logged && !self.host.messages().iter().any(|m| m.0 == fmi2Error) {
+            if (self.error_switch || self.all_switch) && !self.host.messages().iter().any(|m| m.0 == fmi2Error) {
                 return Err(fail(format!("{op:?} returned fmi2Error without a message")));
             }
             if restore_after_error {

@@ -167,6 +167,7 @@ fn run(o: &Options) -> Result<(), String> {
             renorm_steps: o.renorm_steps,
             d0: o.d0,
             blocks: o.blocks,
+            displaced: 2,
         };
         let b = benettin(&sys, x0, &settings);
         let blocks: Vec<String> = b.block_exponents_per_s.iter().map(|x| json_number(*x)).collect();

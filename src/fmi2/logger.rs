@@ -74,8 +74,10 @@ impl Logger {
         Ok(())
     }
 
+    /// Whether messages of `category` are sent: its own switch, or `logAll` ("all
+    /// messages", FMI 2.0 §2.4.5).
     pub fn is_enabled(&self, category: &str) -> bool {
-        self.categories.iter().zip(&self.enabled).any(|(c, on)| *c == category && *on)
+        self.categories.iter().zip(&self.enabled).any(|(c, on)| (*c == category || *c == LOG_ALL) && *on)
     }
 
     /// Sends one message. `%` is doubled because the callback formats printf-style.

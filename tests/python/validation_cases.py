@@ -11,7 +11,7 @@ exact analytic rates, reading the outputs right after the inputs of each instant
 
 Reading of τ = Vt/b when V varies (Figs. 5–7): τ = V0 t/b with the MEAN velocity V0,
 i.e. every motion is harmonic in t at ω = k V0/b (k = 0.314 for Figs. 5–6). See
-`tau_reading` and docs/validation/summary.md for the alternative τ = ∫V dt/b.
+`pulsating_case(reading="integral")` and docs/validation/summary.md for the alternative τ = ∫V dt/b.
 """
 
 from __future__ import annotations
