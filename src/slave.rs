@@ -32,13 +32,16 @@ enum CurrentMotion {
     EndOfStep(Motion),
 }
 
-/// The highest-order rate inputs at the start of the previous step (`rates=inputs`):
-/// pitch_acceleration, plunge_acceleration, velocity_rate, for their time derivatives.
+/// The highest exactly known derivative of each sampled input (pitch, plunge,
+/// velocity) at the start of the previous step — the rate inputs in `rates=inputs`,
+/// or the order-2 derivatives a host set — for the backward difference that gives
+/// the next derivative over a step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct PreviousRates {
     t: f64,
     value: [f64; 3],
-    valid: bool,
+    /// The order of `value` per channel: 1 (rate), 2 (acceleration), 0 (none known).
+    order: [u32; 3],
 }
 
 /// Derivatives of the sampled inputs that the host set for the next step.
@@ -246,18 +249,6 @@ impl DynamicStall {
     /// The motion polynomials of a step that starts now at `t`.
     fn step_motion(&self, t: f64) -> StepMotion {
         let mut sm = StepMotion::from_inputs(&self.inputs);
-        if self.rates == RatesMode::Inputs {
-            // Backward differences of the highest rate inputs: jerk of pitch and plunge,
-            // dV̇/dt of the velocity (second order in the step instead of first).
-            let p = &self.previous_rates;
-            let dt = t - p.t;
-            if p.valid && dt > 0.0 {
-                let i = &self.inputs;
-                sm.pitch.jerk = (i.pitch_acc_radps2 - p.value[0]) / dt;
-                sm.plunge.jerk = (i.plunge_acc_mps2 - p.value[1]) / dt;
-                sm.velocity.acc = (i.velocity_rate_mps2 - p.value[2]) / dt;
-            }
-        }
         if self.rates == RatesMode::Differentiate {
             let channels = [&mut sm.pitch, &mut sm.plunge, &mut sm.velocity];
             for (k, ch) in channels.into_iter().enumerate() {
@@ -267,7 +258,44 @@ impl DynamicStall {
                 ch.acc = if hd.set[k][1] { hd.value[k][1] } else { d2 };
             }
         }
+        // The derivative after the highest exact one, by a backward difference over the
+        // previous step: second order in the step instead of first.
+        let (top, order) = self.exact_top_derivatives(&sm);
+        let p = &self.previous_rates;
+        let dt = t - p.t;
+        let channels = [&mut sm.pitch, &mut sm.plunge, &mut sm.velocity];
+        for (k, ch) in channels.into_iter().enumerate() {
+            if order[k] > 0 && p.order[k] == order[k] && dt > 0.0 {
+                let next = (top[k] - p.value[k]) / dt;
+                match order[k] {
+                    1 => ch.acc = next,
+                    _ => ch.jerk = next,
+                }
+            }
+        }
         sm
+    }
+
+    /// The highest exactly known derivative of each channel and its order (0: none).
+    fn exact_top_derivatives(&self, sm: &StepMotion) -> ([f64; 3], [u32; 3]) {
+        let channels = [&sm.pitch, &sm.plunge, &sm.velocity];
+        let mut top = [0.0; 3];
+        let mut order = [0; 3];
+        for (k, ch) in channels.into_iter().enumerate() {
+            let exact_acc = match self.rates {
+                RatesMode::Inputs => k < 2,
+                RatesMode::Differentiate => self.host_derivatives.set[k][1],
+            };
+            let exact_rate = self.rates == RatesMode::Inputs || self.host_derivatives.set[k][0];
+            if exact_acc {
+                top[k] = ch.acc;
+                order[k] = 2;
+            } else if exact_rate && (k == 2 || self.rates == RatesMode::Differentiate) {
+                top[k] = ch.rate;
+                order[k] = 1;
+            }
+        }
+        (top, order)
     }
 
     /// The time of the newest sample, i.e. the instance's current time as the
@@ -627,10 +655,9 @@ impl Model for DynamicStall {
                 hist.push(t, v);
             }
         }
+        let (value, order) = self.exact_top_derivatives(&sm);
+        self.previous_rates = PreviousRates { t, value, order };
         self.host_derivatives = HostDerivatives::default();
-        let i = &self.inputs;
-        self.previous_rates =
-            PreviousRates { t, value: [i.pitch_acc_radps2, i.plunge_acc_mps2, i.velocity_rate_mps2], valid: true };
         self.current = CurrentMotion::EndOfStep(end);
         self.loads = Some(loads);
         self.substeps_last_step = n as i32;
@@ -691,7 +718,9 @@ impl Model for DynamicStall {
         }
         w.f64(self.previous_rates.t);
         w.f64s(&self.previous_rates.value);
-        w.bool(self.previous_rates.valid);
+        for o in self.previous_rates.order {
+            w.u32(o);
+        }
         for hist in &self.history {
             w.f64s(&hist.t);
             w.f64s(&hist.x);
@@ -769,7 +798,9 @@ impl Model for DynamicStall {
         }
         next.previous_rates.t = r.f64()?;
         r.f64s(&mut next.previous_rates.value)?;
-        next.previous_rates.valid = r.bool()?;
+        for o in next.previous_rates.order.iter_mut() {
+            *o = r.u32()?.min(2);
+        }
         for hist in next.history.iter_mut() {
             r.f64s(&mut hist.t)?;
             r.f64s(&mut hist.x)?;

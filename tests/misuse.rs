@@ -564,7 +564,8 @@ fn which_variable_may_be_set_when() {
 #[test]
 fn every_tunable_parameter_changed_between_steps_takes_effect() {
     for m in models() {
-        let configurations: Vec<(&str, Box<dyn Fn(&Host)>)> = match m.id {
+        type Configure = Box<dyn Fn(&Host)>;
+        let configurations: Vec<(&str, Configure)> = match m.id {
             "DynamicStall" => vec![
                 ("default", Box::new(|_: &Host| {})),
                 (

@@ -15,6 +15,9 @@ const THREADS: usize = 8;
 const STEPS: usize = 240;
 const PHASES: usize = 6;
 
+/// What an instance computed after each step.
+type Trace = Vec<Vec<u64>>;
+
 /// Instance `i`: model `i mod 2`, its own input amplitude, its own step size.
 fn make(i: usize) -> (Host, f64) {
     let all = models();
@@ -24,12 +27,12 @@ fn make(i: usize) -> (Host, f64) {
 }
 
 /// Steps `n` times, recording what the instance computes after each step.
-fn advance(host: &Host, i: usize, h: f64, n: usize, trace: &mut Vec<Vec<u64>>) {
+fn advance(host: &Host, i: usize, h: f64, n: usize, trace: &mut Trace) {
     trace.extend(host.run_computed(n, h, i));
 }
 
 /// The reference: every instance alone, one after another, on this thread.
-fn sequential() -> Vec<(Vec<Vec<u64>>, Vec<u8>)> {
+fn sequential() -> Vec<(Trace, Vec<u8>)> {
     (0..INSTANCES)
         .map(|i| {
             let (host, h) = make(i);
@@ -44,7 +47,7 @@ fn sequential() -> Vec<(Vec<Vec<u64>>, Vec<u8>)> {
 fn sixty_four_instances_on_eight_threads_equal_sequential_bit_for_bit() {
     let reference = sequential();
     // Each thread creates its 8 instances and steps them in turn, one step each.
-    let results: Vec<Vec<(usize, Vec<Vec<u64>>, Vec<u8>)>> = std::thread::scope(|scope| {
+    let results: Vec<Vec<(usize, Trace, Vec<u8>)>> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..THREADS)
             .map(|t| {
                 scope.spawn(move || {
@@ -80,7 +83,7 @@ fn instances_moving_between_threads_equal_sequential_bit_for_bit() {
     let reference = sequential();
     // Groups of 8 instances; in each phase group g runs on a new thread, so every
     // instance is stepped by PHASES different OS threads, concurrently with the others.
-    let mut groups: Vec<Vec<(usize, Host, f64, Vec<Vec<u64>>)>> = (0..THREADS)
+    let mut groups: Vec<Vec<(usize, Host, f64, Trace)>> = (0..THREADS)
         .map(|g| {
             (0..INSTANCES)
                 .filter(|i| i % THREADS == g)
