@@ -38,6 +38,7 @@ ORDER = [
     "fmpy_loop", "fmpy_loop_cpu", "fmpy_simulate", "fmu_share_of_fmpy_loop", "fmu_share_of_fmpy_simulate",
     "instantiate_free", "instantiate_init_free", "heap_per_instance", "heap_per_instance_stepped",
     "rss_per_instance", "parallel_sequential", "parallel_threads", "parallel_speedup",
+    "parallel_cpu_sequential", "parallel_cpu_threads",
 ]
 
 

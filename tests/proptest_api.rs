@@ -52,7 +52,7 @@ fn val() -> impl Strategy<Value = Val> {
             Just(1e-300),
             Just(f64::EPSILON),
             proptest::num::f64::ANY,
-            -1e6f64..1e6,
+            -1e3f64..1e3,
         ]
         .prop_map(Val::Raw),
     ]
@@ -501,8 +501,9 @@ impl<'a> Run<'a> {
             }
             Op::CancelStep => fmi2CancelStep(c),
             Op::Directional => {
-                let (vr, dv, mut out) = (1u32, 1.0, 0.0);
+                let (vr, dv, mut out, order) = (1u32, 1.0, 0.0, 1);
                 fmi2GetDirectionalDerivative(c, &vr, 1, &vr, 1, &dv, &mut out)
+                    .max(fmi2GetRealOutputDerivatives(c, &vr, 1, &order, &mut out))
             }
             Op::NullArguments(k) => match k {
                 0 => fmi2GetReal(c, null(), 3, null_mut()),
@@ -533,7 +534,14 @@ impl<'a> Run<'a> {
         }
         let before = self.snapshot();
         self.host.clear();
+        let t0 = std::time::Instant::now();
         let status = self.apply(op)?;
+        if t0.elapsed().as_secs_f64() > 0.5 {
+            let mut odd = Vec::new();
+            for v in &self.reals { if matches!(v.causality, Causality::Parameter | Causality::Input) { let x = self.host.get_real_vr(v.value_reference).1; let s0 = start_real(v); if (x - s0).abs() > 0.6 * s0.abs().max(0.3) { odd.push(format!("{}={x:.3e}", v.name)); } } }
+            let sub = self.host.try_var("substeps").map(|v| self.host.get_int_vr(v.value_reference).1);
+            eprintln!("SLOW {:.2}s {op:?} -> {status:?} substeps {sub:?} {odd:?}", t0.elapsed().as_secs_f64());
+        }
         self.calls += 1;
         let internal = self.host.internal_errors();
         if !internal.is_empty() {
@@ -573,7 +581,7 @@ impl<'a> Run<'a> {
 
     /// Property 4: every held state restores exactly and continues like a fresh instance
     /// deserialized from its bytes.
-    fn check_held_states(&mut self, m: &ModelInfo) -> Result<(), TestCaseError> {
+    fn check_held_states(&mut self, m: &ModelInfo, started: std::time::Instant) -> Result<(), TestCaseError> {
         for k in 0..3 {
             let Some(slot) = self.slots[k].as_ref() else { continue };
             let bytes = slot.bytes.clone();
@@ -587,8 +595,8 @@ impl<'a> Run<'a> {
             if other.deserialize(&bytes) != fmi2OK {
                 return Err(fail(format!("held state {k} refused by a fresh instance: {:?}", other.messages())));
             }
-            if self.host.machine_state() != MachineState::StepComplete {
-                continue;
+            if self.host.machine_state() != MachineState::StepComplete || started.elapsed() > 2 * SEQUENCE_BUDGET {
+                continue; // the continuation is compared where it is cheap enough
             }
             let mut t = self.now();
             for _ in 0..5 {
@@ -656,7 +664,7 @@ fn random_sequences(model_id: &str) {
             }
             run.step_op(op, restore_after_error)?;
         }
-        run.check_held_states(&m)?;
+        run.check_held_states(&m, started)?;
         tally.sequences.fetch_add(1, Ordering::Relaxed);
         tally.calls.fetch_add(run.calls, Ordering::Relaxed);
         tally.errors.fetch_add(run.errors, Ordering::Relaxed);

@@ -74,14 +74,15 @@ def detect_period(t, signals, rates, period_s: float, max_multiple: int = 8, rto
 
 
 def harmonics(t, signals: dict, forcing_hz: float, period_multiple: int | None,
-              max_hz: float = 21.0, rel_threshold: float = 0.01, fft_rel_threshold: float = 0.05) -> list[dict]:
+              max_hz: float = 21.0, rel_threshold: float = 0.01, fft_rel_threshold: float = 0.1,
+              min_separation_hz: float = 0.15) -> list[dict]:
     """The spectral peaks of `signals` ({name: array}) on the record `t`.
 
     Periodic (period n): every multiple k·f/n up to `max_hz`, amplitudes from one joint
     least-squares fit; kept where some signal reaches `rel_threshold` of its largest
-    amplitude. Not periodic: local maxima of the Hann spectrum above `fft_rel_threshold` of a
-    signal's largest peak, plus the forcing harmonics, amplitudes read from the spectrum at the
-    nearest bin (see the module doc). Each entry: {"freq_hz", name: amplitude, ...}."""
+    amplitude. Not periodic: maxima of the Hann spectrum (each the largest within
+    ±`min_separation_hz`) above `fft_rel_threshold` of a signal's largest peak, plus the
+    forcing harmonics, amplitudes read from the spectrum (see the module doc). Each entry: {"freq_hz", name: amplitude, ...}."""
     names = list(signals)
     t = np.asarray(t, float)
     if period_multiple:
@@ -93,28 +94,28 @@ def harmonics(t, signals: dict, forcing_hz: float, period_multiple: int | None,
             if any(amps[name][i] >= rel_threshold * amps[name].max() for name in names):
                 out.append({"freq_hz": f, **{name: float(amps[name][i]) for name in names}})
         return out
+    from scipy.signal import find_peaks
+
     spectra = {name: amplitude_spectrum(t, signals[name]) for name in names}
     f = spectra[names[0]][0]
     df = f[1] - f[0]
+    band = (f > 0.5 * df) & (f <= max_hz)
+    # Peaks: the largest value within ±`min_separation_hz`, above the threshold.
+    distance = max(1, int(round(min_separation_hz / df)))
     picks = set()
     for name in names:
-        a = spectra[name][1]
-        band = (f > 0.5 * df) & (f <= max_hz)
-        top = a[band].max()
-        for i in np.nonzero(band)[0]:
-            if 0 < i < len(a) - 1 and a[i] > a[i - 1] and a[i] >= a[i + 1] and a[i] >= fft_rel_threshold * top:
-                picks.add(int(i))
+        a = np.where(band, spectra[name][1], 0.0)
+        found, _ = find_peaks(a, height=fft_rel_threshold * a.max(), distance=distance)
+        picks.update(int(i) for i in found)
+    # The forcing harmonics always (at the largest bin next to k·f).
+    harmonic_bins = set()
     for k in range(1, int(max_hz / forcing_hz) + 1):
-        picks.add(int(round(k * forcing_hz / df)))
-    merged = []
-    for i in sorted(picks):
-        if merged and i - merged[-1] <= 1:
-            # neighbours: keep the larger (by the first signal's spectrum)
-            if spectra[names[0]][1][i] > spectra[names[0]][1][merged[-1]]:
-                merged[-1] = i
-            continue
-        merged.append(i)
-    return [{"freq_hz": float(f[i]), **{name: float(spectra[name][1][i]) for name in names}} for i in merged]
+        i = int(round(k * forcing_hz / df))
+        if i + 1 < len(f):
+            i = max(range(max(0, i - 1), i + 2), key=lambda j: spectra[names[0]][1][j])
+            harmonic_bins.add(i)
+    picks = {i for i in picks if all(abs(i - j) > 1 for j in harmonic_bins)} | harmonic_bins
+    return [{"freq_hz": float(f[i]), **{name: float(spectra[name][1][i]) for name in names}} for i in sorted(picks)]
 
 
 def moving_average(y: np.ndarray, n: int) -> np.ndarray:

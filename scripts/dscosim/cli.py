@@ -125,7 +125,9 @@ def run_case(args, cg_offset: float, out_dir: pathlib.Path, quiet: bool = False)
     if lyap:
         converge = bool(lyap["pitch"]["final_ratio"] < 1e-3 and lyap["heave"]["final_ratio"] < 1e-3)
     bounded = main["diverged_at"] is None
-    periodic = bool(bounded and result["period_multiple"] is not None and (converge is None or converge))
+    # Periodic: the response repeats after n forcing periods. (The second trajectory can settle
+    # on another periodic orbit — coexisting attractors — so convergence is reported apart.)
+    periodic = bool(bounded and result["period_multiple"] is not None)
     benettin = None
     if args.benettin and bounded:
         try:

@@ -7,9 +7,14 @@ them in one of two couplings:
   inputs are set FMU by FMU in ``order`` from the outputs as they are at that moment, so an
   FMU later in the order already sees the inputs just set on the earlier ones (one sweep).
 * ``implicit``: before each step the master saves every FMU's state (fmi2GetFMUstate),
-  steps, exchanges (one sweep), and if the interface values changed by more than
-  ``tolerance`` restores the states (fmi2SetFMUstate) and repeats the step with the new
-  interface values, up to ``max_iterations``. The iterations are counted per step.
+  steps, exchanges (one sweep), and if the interface values that enter the step changed by
+  more than ``tolerance`` (relative) restores the states (fmi2SetFMUstate) and repeats the
+  step with updated values, up to ``max_iterations``; the update is the interface
+  quasi-Newton method IQN-ILS (Degroote, Bathe & Vierendeels 2009), which for a linear
+  interface of n values converges in n + 1 iterations. A last sweep settles the values
+  that do not enter the step. Iterations are counted per step, steps that stop without
+  converging (iteration cap, or stagnation where the FMUs' steps are not smooth in their
+  inputs) are counted and their residual reported.
 
 Inputs within a step, per connection (``within_step``), when the master's
 ``interpolation`` is "linear" (with "hold" every input is held at its value at t):
@@ -29,7 +34,9 @@ After each step the exchange sets the instantaneous values at t + H again.
 A connection sets a target input to ``offset + Σ gain·source``, where a source is an output
 (``"fmu.variable"``) or a function of time (an external signal, such as a prescribed pitch).
 Algebraic loops through direct feedthrough (added mass) are solved at the start time by
-repeated sweeps until the interface converges; in the implicit coupling at every step.
+repeated sweeps until the interface converges; in the implicit coupling at every step (an
+FMU's direct-feedthrough outputs at t + H see the guessed end inputs, so the loop closes
+through the same iteration); the explicit coupling lags it by one sweep.
 
 A run never raises because the simulated system misbehaves: an FMI error, a non-finite value
 or a value past its divergence limit ends it, and the result says when and why.
@@ -382,8 +389,6 @@ class CoSimulation:
         # The sweep: per target FMU in `order`, its connections with references resolved.
         # Interface values are one flat vector, target by target, connection by connection.
         self.targets = []
-        self.reads = []
-        read_index = {}
         for name in self.order:
             conns = [c for c in self.connections if _split(c.target)[0] == name]
             if not conns:

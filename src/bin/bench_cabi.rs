@@ -689,36 +689,47 @@ fn bench_parallel(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
     let tables: Vec<Vec<[f64; 8]>> = (0..n)
         .map(|i| (0..o.parallel_steps).map(|k| case.inputs(k as f64 * STEP_S, i as f64 * 0.001)).collect())
         .collect();
-    let run = |insts: &mut [Instance], tables: &[Vec<[f64; 8]>]| -> Vec<[f64; 3]> {
+    // Each worker's outputs and the CPU time it spent stepping.
+    let run = |insts: &mut [Instance], tables: &[Vec<[f64; 8]>]| -> (Vec<[f64; 3]>, f64) {
         let mut last = vec![[0.0; 3]; insts.len()];
+        let cpu = thread_cpu_s();
         for k in 0..o.parallel_steps {
             for ((inst, table), out) in insts.iter_mut().zip(tables).zip(last.iter_mut()) {
                 *out = cabi_loop(inst, &table[k..k + 1], 1);
             }
         }
-        last
+        (last, thread_cpu_s() - cpu)
     };
-    let (mut seq, mut par) = (Vec::new(), Vec::new());
+    let (mut seq, mut par, mut seq_cpu, mut par_cpu) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let repeats = o.repeats.clamp(1, 7);
     for _ in 0..repeats {
         let mut insts: Vec<Instance> = (0..n).map(|_| Instance::new(fmu, 3, RATES_INPUTS)).collect();
         let t = Instant::now();
-        let a = run(&mut insts, &tables);
+        let (a, cpu) = run(&mut insts, &tables);
         seq.push(t.elapsed().as_secs_f64() * 1e9 / (n * o.parallel_steps) as f64);
+        seq_cpu.push(cpu * 1e9 / (n * o.parallel_steps) as f64);
         drop(insts);
 
         let mut insts: Vec<Instance> = (0..n).map(|_| Instance::new(fmu, 3, RATES_INPUTS)).collect();
         let chunk = n.div_ceil(threads);
         let t = Instant::now();
-        let b: Vec<[f64; 3]> = std::thread::scope(|s| {
+        let (b, cpu): (Vec<[f64; 3]>, f64) = std::thread::scope(|s| {
             let handles: Vec<_> = insts
                 .chunks_mut(chunk)
                 .zip(tables.chunks(chunk))
                 .map(|(insts, tables)| s.spawn(|| run(insts, tables)))
                 .collect();
-            handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+            let mut all = Vec::with_capacity(n);
+            let mut cpu = 0.0;
+            for h in handles {
+                let (outs, c) = h.join().unwrap();
+                all.extend(outs);
+                cpu += c;
+            }
+            (all, cpu)
         });
         par.push(t.elapsed().as_secs_f64() * 1e9 / (n * o.parallel_steps) as f64);
+        par_cpu.push(cpu * 1e9 / (n * o.parallel_steps) as f64);
         let same = a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits());
         if !same {
             fail("parallel results differ from sequential ones");
@@ -738,7 +749,15 @@ fn bench_parallel(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
     let what = format!("{n} instances × {} steps", o.parallel_steps);
     rows.push(row("parallel_sequential", "ns", "instance-step", seq, format!("{what}, 1 thread")));
     rows.push(row("parallel_threads", "ns", "instance-step", par, format!("{what}, {threads} threads")));
-    rows.push(row("parallel_speedup", "x", "run", speedup, format!("{threads} threads vs 1; results bit-identical")));
+    rows.push(row("parallel_speedup", "x", "run", speedup, format!("{threads} threads vs 1 (wall); results bit-identical")));
+    rows.push(row("parallel_cpu_sequential", "ns", "instance-step", seq_cpu, format!("{what}, 1 thread, thread CPU time")));
+    rows.push(row(
+        "parallel_cpu_threads",
+        "ns",
+        "instance-step",
+        par_cpu,
+        format!("{what}, {threads} threads, CPU time summed over threads: equal to the sequential figure means no contention"),
+    ));
 }
 
 fn json_string(s: &str) -> String {
