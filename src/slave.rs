@@ -439,9 +439,7 @@ impl Model for DynamicStall {
         if let Some(x) = input(&mut self.inputs, i) {
             return Ok(*x);
         }
-        let mut params = self.params;
-        let mut config = self.config.clone();
-        if let Some(x) = real_parameter(&mut config, &mut params, i) {
+        if let Some(x) = real_parameter(&mut self.config, &mut self.params, i) {
             return Ok(*x);
         }
         let state = |k: usize| self.states[k];
@@ -473,6 +471,11 @@ impl Model for DynamicStall {
     }
 
     fn check_real(&self, i: usize, value: f64) -> ModelResult<()> {
+        // Inputs are checked where the step uses them (check_motion); only a parameter
+        // is tried, on a copy of the configuration.
+        if input(&mut Motion::default(), i).is_some() {
+            return Ok(());
+        }
         let mut config = self.config.clone();
         let mut params = self.params;
         if let Some(slot) = real_parameter(&mut config, &mut params, i) {

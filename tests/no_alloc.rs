@@ -223,7 +223,7 @@ fn modified_steps_without_allocating() {
 /// Ignored until `aero::validation::validate_config` stops building the variable names
 /// of its messages with `format!` on the success path (12 allocations per call).
 #[test]
-#[ignore = "validate_config allocates on success (format! of names); un-ignore when fixed"]
+
 fn tunable_parameter_set_without_allocating() {
     let (allocations, _, _) = allocations_over_a_run(3, NACA0012, 1, 15.0, 10.0, true);
     assert_eq!(allocations, 0, "{allocations} heap allocations in {STEPS} steps with a tunable parameter set every 500");

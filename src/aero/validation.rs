@@ -52,15 +52,15 @@ pub fn validate_config(cfg: &AeroConfig) -> Result<(), AeroError> {
     // a0 > 0, a1 >= 0, r0 > 0, r1 >= 0 keep them damped at every ΔCz.
     let damping = "the stall equation's damping a = a0 + a1*dCz^2";
     let stiffness = "the stall equation's sqrt(r) = r0 + r1*dCz^2";
-    for (prefix, a0, a1, r0, r1) in [
-        ("lift", o.lift_a0, o.lift_a1, o.lift_r0, o.lift_r1),
-        ("moment", o.moment_a0, o.moment_a1, o.moment_r0, o.moment_r1),
-        ("drag", o.drag_a0, o.drag_a1, o.drag_r0, o.drag_r1),
+    for (names, a0, a1, r0, r1) in [
+        (["lift_a0", "lift_a1", "lift_r0", "lift_r1"], o.lift_a0, o.lift_a1, o.lift_r0, o.lift_r1),
+        (["moment_a0", "moment_a1", "moment_r0", "moment_r1"], o.moment_a0, o.moment_a1, o.moment_r0, o.moment_r1),
+        (["drag_a0", "drag_a1", "drag_r0", "drag_r1"], o.drag_a0, o.drag_a1, o.drag_r0, o.drag_r1),
     ] {
-        positive(&format!("{prefix}_a0"), a0, "", damping)?;
-        non_negative(&format!("{prefix}_a1"), a1, damping)?;
-        positive(&format!("{prefix}_r0"), r0, "", stiffness)?;
-        non_negative(&format!("{prefix}_r1"), r1, stiffness)?;
+        positive(names[0], a0, "", damping)?;
+        non_negative(names[1], a1, damping)?;
+        positive(names[2], r0, "", stiffness)?;
+        non_negative(names[3], r1, stiffness)?;
     }
     finite("lift_d1", o.lift_d1, "")?;
     finite("lift_e1", o.lift_e1, "")?;
@@ -81,6 +81,20 @@ pub fn validate_config(cfg: &AeroConfig) -> Result<(), AeroError> {
 
 /// See [`AeroConfig::check_motion`].
 pub fn check_motion(cfg: &AeroConfig, m: &Motion) -> Result<(), AeroError> {
+    // The common case in one pass; the checks below name the culprit when it fails.
+    let fields = [
+        m.pitch_rad,
+        m.pitch_rate_radps,
+        m.pitch_acc_radps2,
+        m.plunge_m,
+        m.plunge_vel_mps,
+        m.plunge_acc_mps2,
+        m.velocity_mps,
+        m.velocity_rate_mps2,
+    ];
+    if fields.iter().all(|x| x.is_finite()) && m.velocity_mps > 0.0 && cfg.mach(m) < 1.0 {
+        return Ok(());
+    }
     finite("pitch", m.pitch_rad, "rad")?;
     finite("pitch_rate", m.pitch_rate_radps, "rad/s")?;
     finite("pitch_acceleration", m.pitch_acc_radps2, "rad/s2")?;

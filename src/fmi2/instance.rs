@@ -232,15 +232,23 @@ impl Instance {
         check: impl Fn(&dyn Model, &Variable, usize, T) -> Result<(), String>,
         apply: impl Fn(&mut dyn Model, usize, T),
     ) -> Outcome {
-        for (&vr, &value) in vrs.iter().zip(values) {
+        // The indices found while checking, kept for applying (on the stack: the
+        // first SET_BATCH of a call; any beyond are looked up again).
+        const SET_BATCH: usize = 16;
+        let mut found = [0usize; SET_BATCH];
+        for (k, (&vr, &value)) in vrs.iter().zip(values).enumerate() {
             let i = self.index(ty, vr)?;
             let v = &self.variables()[i];
             self.settable(v).map_err(|e| format!("{} = {value}: {e}", v.name))?;
             check(&*self.model, v, i, value)?;
+            if k < SET_BATCH {
+                found[k] = i;
+            }
         }
-        for (&vr, &value) in vrs.iter().zip(values) {
+        for (k, (&vr, &value)) in vrs.iter().zip(values).enumerate() {
             // Indices were found above; a missing one here is impossible.
-            if let Some(i) = self.model.description().index_of(ty, vr) {
+            let i = if k < SET_BATCH { Some(found[k]) } else { self.model.description().index_of(ty, vr) };
+            if let Some(i) = i {
                 apply(&mut *self.model, i, value);
             }
         }

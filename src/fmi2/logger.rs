@@ -77,7 +77,7 @@ impl Logger {
     /// Whether messages of `category` are sent: its own switch, or `logAll` ("all
     /// messages", FMI 2.0 §2.4.5).
     pub fn is_enabled(&self, category: &str) -> bool {
-        self.categories.iter().zip(&self.enabled).any(|(c, on)| (*c == category || *c == LOG_ALL) && *on)
+        self.categories.iter().zip(&self.enabled).any(|(c, on)| *on && (*c == category || *c == LOG_ALL))
     }
 
     /// Sends one message. `%` is doubled because the callback formats printf-style.
