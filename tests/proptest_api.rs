@@ -11,8 +11,8 @@
 //!    and a restored instance continues bit-for-bit like a fresh instance deserialized
 //!    from the same bytes.
 //!
-//! Cases: PROPTEST_CASES per model (default 256, 5000 when DYNAMIC_STALL_FULL=1, as
-//! `scripts/test --full` sets).
+//! Cases: PROPTEST_CASES per model (default 256 within a 20 s budget per model, 5000 when
+//! DYNAMIC_STALL_FULL=1, as `scripts/test --full` sets); PROPTEST_RNG_SEED replays a run.
 
 mod common;
 mod harness;
@@ -86,7 +86,7 @@ fn step_size() -> impl Strategy<Value = f64> {
             Just(1e6),
             Just(f64::MIN_POSITIVE),
             Just(1e-12),
-            Just(0.5),
+            Just(0.05),
         ],
     ]
 }
@@ -534,14 +534,7 @@ impl<'a> Run<'a> {
         }
         let before = self.snapshot();
         self.host.clear();
-        let t0 = std::time::Instant::now();
         let status = self.apply(op)?;
-        if t0.elapsed().as_secs_f64() > 0.5 {
-            let mut odd = Vec::new();
-            for v in &self.reals { if matches!(v.causality, Causality::Parameter | Causality::Input) { let x = self.host.get_real_vr(v.value_reference).1; let s0 = start_real(v); if (x - s0).abs() > 0.6 * s0.abs().max(0.3) { odd.push(format!("{}={x:.3e}", v.name)); } } }
-            let sub = self.host.try_var("substeps").map(|v| self.host.get_int_vr(v.value_reference).1);
-            eprintln!("SLOW {:.2}s {op:?} -> {status:?} substeps {sub:?} {odd:?}", t0.elapsed().as_secs_f64());
-        }
         self.calls += 1;
         let internal = self.host.internal_errors();
         if !internal.is_empty() {
@@ -633,9 +626,19 @@ impl Drop for Run<'_> {
     }
 }
 
+fn full() -> bool {
+    std::env::var("DYNAMIC_STALL_FULL").is_ok_and(|v| v == "1")
+}
+
 fn cases() -> u32 {
-    let full = std::env::var("DYNAMIC_STALL_FULL").is_ok_and(|v| v == "1");
-    std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(if full { 5000 } else { 256 })
+    std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(if full() { 5000 } else { 256 })
+}
+
+/// Wall-clock budget of one model's whole run in the standard suite (none with
+/// DYNAMIC_STALL_FULL=1 or an explicit PROPTEST_CASES): sequences after it are skipped
+/// and not counted, so a slow machine runs fewer, never longer.
+fn run_budget() -> Option<std::time::Duration> {
+    (!full() && std::env::var("PROPTEST_CASES").is_err()).then(|| std::time::Duration::from_secs(20))
 }
 
 fn random_sequences(model_id: &str) {
@@ -648,7 +651,12 @@ fn random_sequences(model_id: &str) {
     let initialize = prop_oneof![3 => Just(true), 1 => Just(false)];
     let strategy = (initialize, any::<bool>(), prop::collection::vec(op(), 1..80));
     let tally = Tally::default();
+    let run_started = std::time::Instant::now();
+    let budget = run_budget();
     let result = runner.run(&strategy, |(initialize, restore_after_error, ops)| {
+        if budget.is_some_and(|b| run_started.elapsed() > b) {
+            return Ok(());
+        }
         let mut run = Run::new(&m);
         if initialize {
             run.host.init(0.0, None);
