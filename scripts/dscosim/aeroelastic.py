@@ -78,18 +78,19 @@ def connections():
     """The connection list: pitch = θ(t) + ϕ (and its rates), plunge = h, flow V(t); loads back.
 
     Within a step, DynamicStall (rates=inputs) moves along the Taylor polynomial of the value,
-    rate and acceleration it was given at t, and holds the acceleration: those inputs are set
-    to their mean over the step (midpoint rule), the values and rates are those at t. The
-    loads reach AirfoilSection with their slope (it interpolates inputs)."""
+    rate and acceleration it was given at t, with the jerk (dV̇/dt for the flow) from a
+    backward difference over its previous step: the aerodynamic inputs are the instantaneous
+    values at t ("hold"; giving it step means, "mean", would count that extrapolation twice).
+    The loads reach AirfoilSection with their slope (it interpolates inputs)."""
     return [
         connect("aero.pitch", pitch, "section.twist", within_step="hold"),
         connect("aero.pitch_rate", pitch_rate, "section.twist_rate", within_step="hold"),
-        connect("aero.pitch_acceleration", pitch_acceleration, "section.twist_acceleration", within_step="mean"),
+        connect("aero.pitch_acceleration", pitch_acceleration, "section.twist_acceleration", within_step="hold"),
         connect("aero.plunge", "section.plunge", within_step="hold"),
         connect("aero.plunge_velocity", "section.plunge_velocity", within_step="hold"),
-        connect("aero.plunge_acceleration", "section.plunge_acceleration", within_step="mean"),
+        connect("aero.plunge_acceleration", "section.plunge_acceleration", within_step="hold"),
         connect("aero.velocity", velocity, within_step="hold"),
-        connect("aero.velocity_rate", velocity_rate, within_step="mean"),
+        connect("aero.velocity_rate", velocity_rate, within_step="hold"),
         connect("section.lift", "aero.lift", within_step="slope"),
         connect("section.moment", "aero.moment", within_step="slope"),
     ]

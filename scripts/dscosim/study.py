@@ -42,11 +42,13 @@ def coupling(duration=20.0, transient=10.0):
             rows = [("monolithic, step/8 (reference)", rh, rp, None)]
             m = ae.monolithic(model=model, cg_offset=cg, duration=duration)
             rows.append(("monolithic, step", *first_harmonic(m, transient), None))
-            for coupling_ in ("implicit", "explicit"):
+            for coupling_, step in (("implicit", ae.STEP_S), ("explicit", ae.STEP_S),
+                                    ("implicit", ae.STEP_S / 2), ("explicit", ae.STEP_S / 2)):
                 t0 = time.time()
-                r = ae.run(duration, model=model, cg_offset=cg, coupling=coupling_)
+                r = ae.run(duration, model=model, cg_offset=cg, coupling=coupling_, step=step)
                 el = time.time() - t0
-                rows.append((f"{coupling_} co-simulation", *first_harmonic(ae.as_columns(r), transient),
+                label = f"{coupling_} co-simulation" + (", step/2" if step < ae.STEP_S else "")
+                rows.append((label, *first_harmonic(ae.as_columns(r), transient),
                              (r.iterations.mean(), r.iterations.max(), r.unconverged_steps, el)))
             print(f"{model}, {100 * cg:g} %:")
             for name, ah, ap, info in rows:
