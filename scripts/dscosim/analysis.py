@@ -2,8 +2,8 @@
 period of a forced response, amplitude spectra, and the paper's two-trajectory Lyapunov
 estimate (Laxman & Venkatesan 2007, Section III.B, Figs. 18–19).
 
-Amplitudes: a plain FFT whose bins miss the forcing frequency loses up to a quarter of a
-peak (a Hann window 15 %), and its value changes with the record length. For a periodic
+Amplitudes: an FFT whose bins miss the forcing frequency loses up to 36 % of a peak
+(rectangular window; 15 % with a Hann window), and its value changes with the record length. For a periodic
 response (period n forcing periods) every frequency is a multiple of f/n, so a joint
 least-squares fit of cosines and sines at exactly those frequencies gives the amplitudes
 exactly, for any record length. A chaotic response has a continuous spectrum: its "peaks"

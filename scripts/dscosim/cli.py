@@ -102,8 +102,8 @@ def analyse(cols: dict, transient: float) -> dict:
 
 def lyapunov_two_trajectories(a: dict, b: dict, delta: float) -> dict:
     n = min(len(a["t"]), len(b["t"]))
-    if n < 10:
-        return {}
+    if n < 10 or a["t"][n - 1] - a["t"][0] < 3 * ae.PERIOD_S:
+        return {}  # too short (e.g. diverged early) for a slope over the mean curve
     t = a["t"][:n]
     out = {}
     for key, name in (("phi", "pitch"), ("h", "heave")):
@@ -122,7 +122,7 @@ def run_case(args, cg_offset: float, out_dir: pathlib.Path, quiet: bool = False)
     result = analyse(cols, transient)
     lyap = lyapunov_two_trajectories(cols, perturbed["columns"], args.perturbation) if perturbed else {}
     converge = None
-    if lyap:
+    if lyap and main["diverged_at"] is None and perturbed["diverged_at"] is None:
         converge = bool(lyap["pitch"]["final_ratio"] < 1e-3 and lyap["heave"]["final_ratio"] < 1e-3)
     bounded = main["diverged_at"] is None
     # Periodic: the response repeats after n forcing periods. (The second trajectory can settle
@@ -173,10 +173,21 @@ def run_case(args, cg_offset: float, out_dir: pathlib.Path, quiet: bool = False)
     if args.plots:
         plot(out_dir, cols, perturbed["columns"] if perturbed else None, summary, lyap, transient)
     summary["runtime_s"] = time.time() - started
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out_dir / "summary.json").write_text(json.dumps(_finite(summary), indent=2) + "\n")
     if not quiet:
         describe(summary, out_dir)
     return summary
+
+
+def _finite(x):
+    """JSON has no NaN or infinity: they become null."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    return x
 
 
 def write_csv(path: pathlib.Path, cols: dict, perturbed: dict | None):
