@@ -213,16 +213,7 @@ const INPUTS: [usize; 8] = [
 ];
 
 fn input_values(m: &Motion) -> [f64; 8] {
-    [
-        m.pitch_rad,
-        m.pitch_rate_radps,
-        m.pitch_acc_radps2,
-        m.plunge_m,
-        m.plunge_vel_mps,
-        m.plunge_acc_mps2,
-        m.velocity_mps,
-        m.velocity_rate_mps2,
-    ]
+    m.to_array()
 }
 
 fn main() {

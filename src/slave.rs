@@ -734,16 +734,7 @@ impl Model for DynamicStall {
             CurrentMotion::FromInputs => w.bool(false),
             CurrentMotion::EndOfStep(m) => {
                 w.bool(true);
-                w.f64s(&[
-                    m.pitch_rad,
-                    m.pitch_rate_radps,
-                    m.pitch_acc_radps2,
-                    m.plunge_m,
-                    m.plunge_vel_mps,
-                    m.plunge_acc_mps2,
-                    m.velocity_mps,
-                    m.velocity_rate_mps2,
-                ]);
+                w.f64s(&m.to_array());
             }
         }
         w.i32(self.substeps_last_step);
@@ -815,16 +806,7 @@ impl Model for DynamicStall {
         next.current = if r.bool()? {
             let mut v = [0.0; 8];
             r.f64s(&mut v)?;
-            CurrentMotion::EndOfStep(Motion {
-                pitch_rad: v[0],
-                pitch_rate_radps: v[1],
-                pitch_acc_radps2: v[2],
-                plunge_m: v[3],
-                plunge_vel_mps: v[4],
-                plunge_acc_mps2: v[5],
-                velocity_mps: v[6],
-                velocity_rate_mps2: v[7],
-            })
+            CurrentMotion::EndOfStep(Motion::from_array(v))
         } else {
             CurrentMotion::FromInputs
         };

@@ -159,6 +159,41 @@ pub struct Motion {
     pub velocity_rate_mps2: f64,
 }
 
+impl Motion {
+    /// The fields in the order of the FMU's inputs (pitch, pitch_rate, pitch_acceleration,
+    /// plunge, plunge_velocity, plunge_acceleration, velocity, velocity_rate).
+    #[inline]
+    pub fn to_array(&self) -> [f64; 8] {
+        [
+            self.pitch_rad,
+            self.pitch_rate_radps,
+            self.pitch_acc_radps2,
+            self.plunge_m,
+            self.plunge_vel_mps,
+            self.plunge_acc_mps2,
+            self.velocity_mps,
+            self.velocity_rate_mps2,
+        ]
+    }
+
+    /// The inverse of [`Motion::to_array`].
+    #[inline]
+    pub fn from_array(v: [f64; 8]) -> Self {
+        let [pitch_rad, pitch_rate_radps, pitch_acc_radps2, plunge_m, plunge_vel_mps, plunge_acc_mps2, velocity_mps, velocity_rate_mps2] =
+            v;
+        Self {
+            pitch_rad,
+            pitch_rate_radps,
+            pitch_acc_radps2,
+            plunge_m,
+            plunge_vel_mps,
+            plunge_acc_mps2,
+            velocity_mps,
+            velocity_rate_mps2,
+        }
+    }
+}
+
 /// Number of aerodynamic states (the same vector for every model; unused entries stay 0).
 pub const N_STATES: usize = 8;
 

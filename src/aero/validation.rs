@@ -82,16 +82,7 @@ pub fn validate_config(cfg: &AeroConfig) -> Result<(), AeroError> {
 /// See [`AeroConfig::check_motion`].
 pub fn check_motion(cfg: &AeroConfig, m: &Motion) -> Result<(), AeroError> {
     // The common case in one pass; the checks below name the culprit when it fails.
-    let fields = [
-        m.pitch_rad,
-        m.pitch_rate_radps,
-        m.pitch_acc_radps2,
-        m.plunge_m,
-        m.plunge_vel_mps,
-        m.plunge_acc_mps2,
-        m.velocity_mps,
-        m.velocity_rate_mps2,
-    ];
+    let fields = m.to_array();
     if fields.iter().all(|x| x.is_finite()) && m.velocity_mps > 0.0 && cfg.mach(m) < 1.0 {
         return Ok(());
     }
