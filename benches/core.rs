@@ -1,7 +1,9 @@
 //! Benchmarks of the safe Rust core (no FMI layer): ns per RK4 substep of each model,
 //! attached and in deep stall, plus the pieces of a communication step around it.
 //! `rk4_substep` is `ode::rk4_step` over `AeroConfig::derivatives` (the model set up at
-//! each of the 4 stages); `rk4_substep_frozen` is what `slave.rs` does (3 set-ups).
+//! each of the 4 stages, nothing memoized); `rk4_substep_frozen` is what `slave.rs` does at
+//! one substep per step (3 set-ups, Mach-only terms memoized); `rk4_substep_chained` is what
+//! it does at 8 substeps per step (each starts from the last one's end: 2 set-ups + 1/8).
 //! Times are thread CPU time (the machine is shared).
 //!
 //! Own harness (`harness = false`), not criterion: criterion and its ~40 dependencies
@@ -21,6 +23,7 @@
 //! (about 25 cycles) and replayed cyclically; the states run on through the cycles, so
 //! every substep depends on the last one, as in a simulation.
 
+use dynamic_stall::aero::mach_cache::MachCache;
 use dynamic_stall::aero::{AeroConfig, AeroState, ModelKind, Motion};
 use dynamic_stall::kinematics::StepMotion;
 use dynamic_stall::model::{Environment, Model, NoLog};
@@ -90,19 +93,58 @@ fn substeps(config: &AeroConfig, table: &[StepMotion], passes: usize, mut x: Aer
     x
 }
 
-/// The same substeps as the FMU takes them: the model set up once at each of RK4's
-/// three distinct times (`AeroConfig::at_motion`, `ode::rk4_step_frozen`), not four.
+/// The same substeps as the FMU takes them at one substep per communication step: the
+/// model set up once at each of RK4's three distinct times (`AeroConfig::at_motion_cached`,
+/// `ode::rk4_step_frozen`), not four, its Mach-only terms memoized in a `MachCache`.
 #[inline(never)]
-fn frozen_substeps(config: &AeroConfig, table: &[StepMotion], passes: usize, mut x: AeroState) -> AeroState {
+fn frozen_substeps(
+    config: &AeroConfig,
+    cache: &mut MachCache,
+    table: &[StepMotion],
+    passes: usize,
+    mut x: AeroState,
+) -> AeroState {
     for _ in 0..passes {
         for sm in table {
-            let (start, mid, end) =
-                (config.at_motion(&sm.at(0.0)), config.at_motion(&sm.at(0.5 * STEP_S)), config.at_motion(&sm.at(STEP_S)));
+            let start = config.at_motion_cached(&sm.at(0.0), cache);
+            let mid = config.at_motion_cached(&sm.at(0.5 * STEP_S), cache);
+            let end = config.at_motion_cached(&sm.at(STEP_S), cache);
             x = rk4_step_frozen(|y| start.derivatives(y), |y| mid.derivatives(y), |y| end.derivatives(y), &x, STEP_S);
         }
     }
     x
 }
+
+/// Substeps inside a communication step, as the FMU takes them when a step needs more
+/// than one (a long step, or the stability bound): each of the `CHAINED` substeps of a
+/// step starts from the model at the previous substep's end, so a substep sets the model
+/// up twice (midpoint, end), plus once per communication step for its start.
+#[inline(never)]
+fn chained_substeps(
+    config: &AeroConfig,
+    cache: &mut MachCache,
+    table: &[StepMotion],
+    passes: usize,
+    mut x: AeroState,
+) -> AeroState {
+    let dt = STEP_S / CHAINED as f64;
+    for _ in 0..passes {
+        for sm in table {
+            let mut start = config.at_motion_cached(&sm.at(0.0), cache);
+            for k in 0..CHAINED {
+                let s0 = k as f64 * dt;
+                let mid = config.at_motion_cached(&sm.at(s0 + 0.5 * dt), cache);
+                let end = config.at_motion_cached(&sm.at(s0 + dt), cache);
+                x = rk4_step_frozen(|y| start.derivatives(y), |y| mid.derivatives(y), |y| end.derivatives(y), &x, dt);
+                start = end;
+            }
+        }
+    }
+    x
+}
+
+/// Substeps per communication step in `chained_substeps`.
+const CHAINED: usize = 8;
 
 /// The states after a few cycles from rest, so that timing starts on the limit cycle.
 fn settled(config: &AeroConfig, table: &[StepMotion]) -> AeroState {
@@ -240,11 +282,18 @@ fn main() {
             });
             push("rk4_substep", "substep", samples);
             let mut x = settled(&config, &table);
+            let mut cache = MachCache::new();
             let samples = time(&opts, TABLE_LEN, |passes| {
-                x = frozen_substeps(black_box(&config), black_box(&table), passes, x);
+                x = frozen_substeps(black_box(&config), &mut cache, black_box(&table), passes, x);
                 black_box(&x);
             });
             push("rk4_substep_frozen", "substep", samples);
+            let mut x = settled(&config, &table);
+            let samples = time(&opts, TABLE_LEN * CHAINED, |passes| {
+                x = chained_substeps(black_box(&config), &mut cache, black_box(&table), passes, x);
+                black_box(&x);
+            });
+            push("rk4_substep_chained", "substep", samples);
 
             // Its pieces and the other core calls of a communication step, at states on
             // the limit cycle (each call independent of the last: throughput, not latency).

@@ -2,7 +2,8 @@
 //! the communication step (equal RK4 substeps, bounded by `max_step` and by the
 //! fastest aerodynamic eigenvalue), the outputs, and its FMU state. Safe Rust.
 
-use crate::aero::{AeroConfig, AeroState, AirfoilKind, Loads, ModelKind, Motion, N_STATES};
+use crate::aero::mach_cache::MachCache;
+use crate::aero::{AeroConfig, AeroInstant, AeroState, AirfoilKind, Loads, ModelKind, Motion, N_STATES};
 use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
 use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
@@ -78,6 +79,8 @@ pub struct DynamicStall {
     loads: Option<Loads>,
     substeps_last_step: i32,
     warned_outside_data: bool,
+    /// Memo of the Mach-only terms (not state: never changes a result).
+    mach_cache: MachCache,
     /// The current communication point (the time of the current input sample).
     time_now: f64,
 }
@@ -233,6 +236,7 @@ impl DynamicStall {
             loads: None,
             substeps_last_step: 0,
             warned_outside_data: false,
+            mach_cache: MachCache::new(),
             time_now: 0.0,
         }
     }
@@ -318,7 +322,8 @@ impl DynamicStall {
         }
         let m = self.motion_now();
         self.config.check_motion(&m)?;
-        let l = self.config.loads(&m, &self.states);
+        let cache = &mut self.mach_cache;
+        let l = self.config.at_motion_cached(&m, cache).loads_cached(&self.states, cache);
         self.loads = Some(l);
         Ok(l)
     }
@@ -391,9 +396,9 @@ impl DynamicStall {
 
     /// Number of equal substeps for a step of `h` seconds, given the fastest
     /// aerodynamic rate over the step (1/s).
-    fn substeps(&self, h: f64, rate: f64) -> ModelResult<usize> {
+    fn substeps(params: &SlaveParameters, h: f64, rate: f64) -> ModelResult<usize> {
         let stable = if rate > 0.0 { RK4_STABLE_RADIUS / rate } else { f64::INFINITY };
-        let dt = self.params.max_step_s.min(stable);
+        let dt = params.max_step_s.min(stable);
         // A relative slack of 1e-9 keeps the count from jumping when h is one ulp above a
         // multiple of dt (a host passing t(k+1) - t(k) instead of its nominal step).
         let n = (h / dt * (1.0 - 1e-9)).ceil().max(1.0);
@@ -402,7 +407,7 @@ impl DynamicStall {
                 "communicationStepSize = {h} s would need {n:.3e} substeps of at most {dt:.3e} s \
                  (max_step = {} s, fastest aerodynamic rate {rate:.3e} 1/s); at most {MAX_SUBSTEPS_PER_STEP:.0e} \
                  are allowed per step: use a smaller communication step",
-                self.params.max_step_s
+                params.max_step_s
             )));
         }
         Ok(n as usize)
@@ -410,21 +415,30 @@ impl DynamicStall {
 
     /// Integrates the states over `[s0, s0 + dt]` of the step, with one RK4 step, or
     /// two if |alpha_eff| crosses the static stall angle inside it: the static data have
-    /// a kink there, and a step that ends on it keeps RK4's accuracy.
-    fn substep(config: &AeroConfig, sm: &StepMotion, x: &AeroState, s0: f64, dt: f64) -> AeroState {
+    /// a kink there, and a step that ends on it keeps RK4's accuracy. `start` is the model
+    /// at `s0` (the previous substep's end); returns the states and the model at the end.
+    fn substep<'c>(
+        config: &'c AeroConfig,
+        cache: &mut MachCache,
+        sm: &StepMotion,
+        x: &AeroState,
+        start: AeroInstant<'c>,
+        s0: f64,
+        dt: f64,
+    ) -> (AeroState, AeroInstant<'c>) {
         let (m0, m1) = (sm.at(s0), sm.at(s0 + dt));
         let split = config.stall_crossing_fraction(&m0, &m1).filter(|f| *f > 1e-6 && *f < 1.0 - 1e-6);
-        let one = |x: &AeroState, a: f64, b: f64| {
-            let (i0, im, i1) =
-                (config.at_motion(&sm.at(a)), config.at_motion(&sm.at(0.5 * (a + b))), config.at_motion(&sm.at(b)));
-            rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, b - a)
+        let mut one = |x: &AeroState, i0: AeroInstant<'c>, a: f64, b: f64| {
+            let im = config.at_motion_cached(&sm.at(0.5 * (a + b)), cache);
+            let i1 = config.at_motion_cached(&sm.at(b), cache);
+            (rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, b - a), i1)
         };
         match split {
-            None => one(x, s0, s0 + dt),
+            None => one(x, start, s0, s0 + dt),
             Some(f) => {
                 let sc = s0 + f * dt;
-                let y = one(x, s0, sc);
-                one(&y, sc, s0 + dt)
+                let (y, crossing) = one(x, start, s0, sc);
+                one(&y, crossing, sc, s0 + dt)
             }
         }
     }
@@ -621,18 +635,22 @@ impl Model for DynamicStall {
             )));
         }
         let config = &self.config;
+        let cache = &mut self.mach_cache;
         let (m0, mm, m1) = (sm.at(0.0), sm.at(0.5 * h), sm.at(h));
-        let (i0, im, i1) = (config.at_motion(&m0), config.at_motion(&mm), config.at_motion(&m1));
+        let i0 = config.at_motion_cached(&m0, cache);
+        let im = config.at_motion_cached(&mm, cache);
+        let i1 = config.at_motion_cached(&m1, cache);
         let rate = i0.fastest_rate_per_s().max(im.fastest_rate_per_s()).max(i1.fastest_rate_per_s());
-        let n = self.substeps(h, rate)?;
+        let n = Self::substeps(&self.params, h, rate)?;
         let x = if n == 1 && config.stall_crossing_fraction(&m0, &m1).is_none() {
             // The common case: one substep per communication step, its stages already built.
             rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), &self.states, h)
         } else {
+            // Each substep starts from the model at the previous one's end.
             let dt = h / n as f64;
-            let mut x = self.states;
+            let (mut x, mut start) = (self.states, i0);
             for k in 0..n {
-                x = Self::substep(config, &sm, &x, k as f64 * dt, dt);
+                (x, start) = Self::substep(config, cache, &sm, &x, start, k as f64 * dt, dt);
             }
             x
         };
@@ -643,7 +661,7 @@ impl Model for DynamicStall {
             )));
         }
         let end = m1;
-        let loads = i1.loads(&x);
+        let loads = i1.loads_cached(&x, cache);
         if !(loads.cl.is_finite() && loads.cm.is_finite() && loads.cd.is_finite()) {
             return Err(ModelError(format!(
                 "the loads became non-finite (CL = {}, CM = {}, CD = {}); the instance keeps its state at t = {t} s",

@@ -99,7 +99,6 @@ impl StaticAirfoil {
                 let m2 = f.mach_sq;
                 let m4 = m2 * m2;
                 let m8 = m4 * m4;
-                let one_minus_m2 = 1.0 - m2;
                 // Eq. A1: p0 = 0.10 (1 − M⁸) / √(1 − M²).
                 let p0 = 0.10 * (1.0 - m8) * f.inv_beta;
                 // dp0/dM = 0.1 [−8M⁷ + (1 − M⁸) M/(1 − M²)] / √(1 − M²)
@@ -112,9 +111,8 @@ impl StaticAirfoil {
                     lift_slope_per_deg_dmach: dp0_dmach,
                     moment_slope_per_deg: 0.0,
                     drag_linear: NACA0012_DRAG_LINEAR,
-                    // Below Eq. A2: θd = 15 (1 − M²).
-                    stall_angle_deg: 15.0 * one_minus_m2,
-                    stall_lower_deg: -15.0 * one_minus_m2,
+                    stall_angle_deg: naca0012_stall_angle_deg(mach),
+                    stall_lower_deg: -naca0012_stall_angle_deg(mach),
                     zero_lift_deg: 0.0,
                     moment_at_zero_lift: 0.0,
                     data_range_deg: (f64::NEG_INFINITY, f64::INFINITY),
@@ -220,40 +218,84 @@ impl StaticAirfoil {
 
     /// ΔCz, ΔCm, ΔCd at effective angle `alpha_deg` (Eqs. A2, A4, A6; zero below θd and
     /// for the linear NACA 23010). Negative angles by symmetry: ΔCz, ΔCm odd, ΔCd even.
-    /// The transcendental Mach terms of A4 and A6 are evaluated only when stalled.
-    /// exp(x) − 1 rather than exp_m1 (three times dearer): near θd, where the two differ,
-    /// the term itself is below 1e-3 and the absolute difference below 1e-16.
+    /// The transcendental Mach terms of A4 and A6 are evaluated here, once; a driver that
+    /// keeps them per Mach number ([`super::mach_cache::MachCache`]) calls
+    /// [`StaticAirfoil::stall_deltas_with`].
     #[inline]
     pub fn stall_deltas(&self, alpha_deg: f64) -> StallDeltas {
+        if !self.is_stalled_naca0012(alpha_deg) {
+            return StallDeltas::default();
+        }
+        self.stall_deltas_with(alpha_deg, &StallMachTerms::at_mach(self.mach))
+    }
+
+    /// true where Appendix I's stall deltas are non-zero: NACA 0012 data, |α| ≥ θd.
+    #[inline]
+    pub fn is_stalled_naca0012(&self, alpha_deg: f64) -> bool {
+        self.kind == AirfoilKind::Naca0012 && alpha_deg.abs() >= self.stall_angle_deg
+    }
+
+    /// [`StaticAirfoil::stall_deltas`] with the Mach-only terms `t` (of this Mach number)
+    /// given. exp(x) − 1 rather than exp_m1 (three times dearer): near θd, where the two
+    /// differ, the term itself is below 1e-3 and the absolute difference below 1e-16.
+    #[inline]
+    pub fn stall_deltas_with(&self, alpha_deg: f64, t: &StallMachTerms) -> StallDeltas {
         let theta_deg = alpha_deg.abs();
         if self.kind != AirfoilKind::Naca0012 || theta_deg.is_nan() || theta_deg < self.stall_angle_deg {
             return StallDeltas::default();
         }
-        let mach = self.mach;
-        let theta_d = self.stall_angle_deg;
-        let beyond_stall_deg = theta_deg - theta_d;
+        let beyond_stall_deg = theta_deg - self.stall_angle_deg;
         // Eq. A2: ΔCz = (p0 − p1)(θ − θd) − c1 {exp[h1(θ − θd)] − 1}.
         let delta_lift = (self.lift_slope_per_deg - self.lift_post_stall_slope_per_deg) * beyond_stall_deg
             - self.lift_stall_scale * ((self.lift_stall_rate_per_deg * beyond_stall_deg).exp() - 1.0);
-        // Eq. A4: ΔCm = c2 {exp[h2(θ − θd)] − 1},
-        // c2 = −0.09 − 0.08 exp[−30(M − 0.6)²], h2 = −0.4 − 0.21 atan[22(0.45 − M)].
-        let c2 = -0.09 - 0.08 * (-30.0 * (mach - 0.6) * (mach - 0.6)).exp();
-        let h2 = -0.4 - 0.21 * (22.0 * (0.45 - mach)).atan();
-        let delta_moment = c2 * ((h2 * beyond_stall_deg).exp() - 1.0);
-        // Eq. A6: ΔCd = (Cd0 − 0.30){1 − [(θmax − θ)/(θmax − θd)]^u},
-        // θMach = 18 − 2 atan(4M) (atan in radians, giving degrees), u = (θmax − θd)/(θMach − θd).
-        // Held at its θmax value, (Cd0 − 0.30), for θ ≥ θmax.
+        // Eq. A4: ΔCm = c2 {exp[h2(θ − θd)] − 1}.
+        let delta_moment = t.moment_scale * ((t.moment_rate_per_deg * beyond_stall_deg).exp() - 1.0);
+        // Eq. A6: ΔCd = (Cd0 − 0.30){1 − [(θmax − θ)/(θmax − θd)]^u}, held at its θmax value,
+        // (Cd0 − 0.30), for θ ≥ θmax.
         let drag_span = NACA0012_DRAG_LINEAR - NACA0012_DRAG_AT_THETA_MAX;
         let delta_drag = if theta_deg >= NACA0012_THETA_MAX_DEG {
             drag_span
         } else {
-            let theta_mach_deg = 18.0 - 2.0 * (4.0 * mach).atan();
-            let exponent = (NACA0012_THETA_MAX_DEG - theta_d) / (theta_mach_deg - theta_d);
-            let fraction = (NACA0012_THETA_MAX_DEG - theta_deg) / (NACA0012_THETA_MAX_DEG - theta_d);
+            let fraction = (NACA0012_THETA_MAX_DEG - theta_deg) * t.inv_drag_span_deg;
             // fraction^u as exp(u ln fraction): fraction ∈ (0, 1], half the cost of powf.
-            drag_span * (1.0 - (exponent * fraction.ln()).exp())
+            drag_span * (1.0 - (t.drag_exponent * fraction.ln()).exp())
         };
         let sign = if alpha_deg < 0.0 { -1.0 } else { 1.0 };
         StallDeltas { lift: sign * delta_lift, moment: sign * delta_moment, drag: delta_drag }
+    }
+}
+
+/// Eq. A2 below: the NACA 0012 static stall angle θd = 15 (1 − M²), deg.
+#[inline]
+pub fn naca0012_stall_angle_deg(mach: f64) -> f64 {
+    15.0 * (1.0 - mach * mach)
+}
+
+/// The Mach-only factors of the NACA 0012 stall deltas (Eqs. A4, A6): two arctangents
+/// and an exponential, the same at every angle of one Mach number.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StallMachTerms {
+    /// Eq. A4: c2 = −0.09 − 0.08 exp[−30(M − 0.6)²].
+    pub moment_scale: f64,
+    /// Eq. A4: h2 = −0.4 − 0.21 atan[22(0.45 − M)], per degree.
+    pub moment_rate_per_deg: f64,
+    /// Eq. A6: u = (θmax − θd)/(θMach − θd), θMach = 18 − 2 atan(4M) (atan in radians,
+    /// giving degrees).
+    pub drag_exponent: f64,
+    /// Eq. A6: 1/(θmax − θd), per degree.
+    pub inv_drag_span_deg: f64,
+}
+
+impl StallMachTerms {
+    #[inline]
+    pub fn at_mach(mach: f64) -> Self {
+        let theta_d = naca0012_stall_angle_deg(mach);
+        let theta_mach_deg = 18.0 - 2.0 * (4.0 * mach).atan();
+        Self {
+            moment_scale: -0.09 - 0.08 * (-30.0 * (mach - 0.6) * (mach - 0.6)).exp(),
+            moment_rate_per_deg: -0.4 - 0.21 * (22.0 * (0.45 - mach)).atan(),
+            drag_exponent: (NACA0012_THETA_MAX_DEG - theta_d) / (theta_mach_deg - theta_d),
+            inv_drag_span_deg: 1.0 / (NACA0012_THETA_MAX_DEG - theta_d),
+        }
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod airfoil;
 pub mod coefficients;
+pub mod mach_cache;
 pub mod onera;
 pub mod quasi_steady;
 pub mod validation;
@@ -298,12 +299,19 @@ impl AeroConfig {
     /// two midpoint evaluations, and reuse a substep's end for the next one's start.
     #[inline]
     pub fn at_motion(&self, m: &Motion) -> AeroInstant<'_> {
+        self.at_motion_cached(m, &mut mach_cache::MachCache::new())
+    }
+
+    /// [`AeroConfig::at_motion`] with the Mach-only terms taken from (and memoized in)
+    /// `cache`: the same result, computed once per Mach number instead of per instant.
+    #[inline]
+    pub fn at_motion_cached(&self, m: &Motion, cache: &mut mach_cache::MachCache) -> AeroInstant<'_> {
         AeroInstant {
             config: self,
             motion: *m,
             onera: match self.model {
                 ModelKind::QuasiSteady => None,
-                ModelKind::Petot | ModelKind::Modified => Some(onera::OneraInstant::new(self, m)),
+                ModelKind::Petot | ModelKind::Modified => Some(onera::OneraInstant::new(self, m, cache)),
             },
         }
     }
@@ -331,9 +339,15 @@ impl AeroInstant<'_> {
     /// Loads at this motion; see [`AeroConfig::loads`].
     #[inline]
     pub fn loads(&self, x: &AeroState) -> Loads {
+        self.loads_cached(x, &mut mach_cache::MachCache::new())
+    }
+
+    /// [`AeroInstant::loads`] with the Mach-only terms from `cache`.
+    #[inline]
+    pub fn loads_cached(&self, x: &AeroState, cache: &mut mach_cache::MachCache) -> Loads {
         match &self.onera {
-            None => quasi_steady::loads(self.config, &self.motion),
-            Some(onera) => onera.loads(self.config, x),
+            None => quasi_steady::loads(self.config, &self.motion, cache),
+            Some(onera) => onera.loads(self.config, x, cache),
         }
     }
 
@@ -361,7 +375,7 @@ impl AeroConfig {
         }
         let margin = |m: &Motion| {
             let alpha_deg = (m.pitch_rad + m.plunge_vel_mps / m.velocity_mps) * onera::DEG_PER_RAD;
-            alpha_deg.abs() - airfoil::StaticAirfoil::at_mach(self.airfoil, self.mach(m)).stall_angle_deg
+            alpha_deg.abs() - airfoil::naca0012_stall_angle_deg(self.mach(m))
         };
         let (g0, g1) = (margin(m0), margin(m1));
         if (g0 < 0.0) == (g1 < 0.0) || !(g0 - g1).is_finite() {

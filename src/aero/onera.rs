@@ -5,9 +5,9 @@
 //! carry π/180). The one SI → degree conversion is [`OneraKinematics::from_motion`]:
 //! W0 = V θ + ḣ and W1 = b θ̇ in deg·m/s, their rates in deg·m/s², α_eff in deg.
 
-use super::airfoil::{StallDeltas, StaticAirfoil};
-use super::coefficients::{largest_root_modulus, LoadCoefficients, MachFactors, StallCoefficients, StateCoefficients};
-use super::{state, AeroConfig, AeroState, AirfoilKind, Loads, ModelKind, Motion};
+use super::coefficients::{largest_root_modulus, StallCoefficients};
+use super::mach_cache::MachCache;
+use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion};
 
 /// Degrees per radian: the single SI → degree factor of the ONERA equations.
 pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
@@ -74,37 +74,34 @@ pub struct StateEquations {
     pub stall_forcing: [f64; 3],
 }
 
-/// Everything the state equations and loads need at one motion, evaluated once.
+/// Everything the state equations and loads need at one motion, evaluated once: the
+/// equations themselves, and the few angle-dependent values the loads add to the
+/// Mach-only terms of the [`MachCache`].
 #[derive(Clone, Copy, Debug)]
 pub struct OneraInstant {
     pub kinematics: OneraKinematics,
-    pub mach_factors: MachFactors,
-    pub airfoil: StaticAirfoil,
-    pub deltas: StallDeltas,
-    pub stall: StallCoefficients,
+    /// Mach number in use at this instant.
+    pub mach: f64,
+    /// ΔCz at this instant (signed; Eq. A2 or the table's deviation).
+    pub delta_lift: f64,
     pub equations: StateEquations,
 }
 
 impl OneraInstant {
+    /// The model at motion `m`; the Mach-only terms come from (and are memoized in) `cache`.
     #[inline]
-    pub fn new(cfg: &AeroConfig, m: &Motion) -> Self {
+    pub fn new(cfg: &AeroConfig, m: &Motion, cache: &mut MachCache) -> Self {
         let k = OneraKinematics::from_motion(cfg.semichord_m, m);
         let mach = cfg.mach(m);
-        let mach_factors = MachFactors::new(mach);
-        let airfoil = StaticAirfoil::for_config(cfg, &mach_factors);
-        let deltas = match (cfg.airfoil, cfg.polar.as_deref()) {
-            (AirfoilKind::Table, Some(polar)) => {
-                let d = polar.deviations(k.alpha_eff_deg);
-                StallDeltas { lift: d.delta_cz, moment: d.delta_cm, drag: d.delta_cd }
-            }
-            _ => airfoil.stall_deltas(k.alpha_eff_deg),
-        };
+        let terms = cache.terms(cfg, mach);
+        let deltas = terms.stall_deltas(cfg, k.alpha_eff_deg);
+        let airfoil = &terms.airfoil;
         // Angles measured from zero lift (α0 = 0 except for cambered tables): the
         // circulatory lift responds to W0 − V α0 and its rate Ẇ0 − V̇ α0.
         let w0_from_zero_lift_degmps = k.w0_degmps - k.v_mps * airfoil.zero_lift_deg;
         let w0_rate_from_zero_lift_degmps2 = k.w0_rate_degmps2 - m.velocity_rate_mps2 * airfoil.zero_lift_deg;
         let stall = StallCoefficients::new(&cfg.onera, deltas.lift, k.alpha_eff_deg);
-        let c = StateCoefficients::from_factors(&mach_factors);
+        let c = &terms.state;
         let omega = k.v_over_b_per_s;
         let omega2 = omega * omega;
         let slope = airfoil.lift_slope_per_deg;
@@ -154,7 +151,7 @@ impl OneraInstant {
             eq.stall_stiffness_per_s2[i] = r * omega2;
             eq.stall_forcing[i] = -(r * omega2 * k.v_mps * delta + e * omega * k.w0_rate_degmps2);
         }
-        Self { kinematics: k, mach_factors, airfoil, deltas, stall, equations: eq }
+        Self { kinematics: k, mach, delta_lift: deltas.lift, equations: eq }
     }
 
     /// dΓ1/dt and dy/dt of the attached-flow lift state and its auxiliary.
@@ -195,11 +192,13 @@ impl OneraInstant {
     ///   CM = CmL + [(σ̃m + dm) b Ẇ0 + σm V W1 + sm b Ẇ1 + V Γm2] / V²,
     ///   CD = CdL + [σd b Ẇ0 + V Γd2] / V².
     #[inline]
-    pub fn loads(&self, cfg: &AeroConfig, x: &AeroState) -> Loads {
+    pub fn loads(&self, cfg: &AeroConfig, x: &AeroState, cache: &mut MachCache) -> Loads {
         let k = &self.kinematics;
-        let st = &self.stall;
-        let load = LoadCoefficients::from_factors(&self.mach_factors);
-        let linear = self.airfoil.linear(k.alpha_eff_deg);
+        let st = StallCoefficients::new(&cfg.onera, self.delta_lift, k.alpha_eff_deg);
+        let terms = cache.terms(cfg, self.mach);
+        let load = terms.load();
+        let airfoil = &terms.airfoil;
+        let linear = airfoil.linear(k.alpha_eff_deg);
         let b = cfg.semichord_m;
         let v = k.v_mps;
         let inv_v = k.inv_v_spm;
@@ -219,7 +218,7 @@ impl OneraInstant {
         let cd = linear.drag + st.drag_sigma * b * k.w0_rate_degmps2 * inv_v2 + x[state::DRAG_STALL] * inv_v;
         let (gamma1_rate, _) = self.lift_circulatory_rates(x);
         let alpha_eff_rad = k.alpha_eff_deg / DEG_PER_RAD;
-        super::loads_from_coefficients(cfg, v, (cl, cm, cd), alpha_eff_rad, &self.airfoil, gamma1_rate)
+        super::loads_from_coefficients(cfg, v, (cl, cm, cd), alpha_eff_rad, airfoil, gamma1_rate)
     }
 
     /// Modulus of the fastest eigenvalue of the (linear in x) state equations:
