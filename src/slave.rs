@@ -640,7 +640,11 @@ impl Model for DynamicStall {
         let i0 = config.at_motion_cached(&m0, cache);
         let im = config.at_motion_cached(&mm, cache);
         let i1 = config.at_motion_cached(&m1, cache);
-        let rate = i0.fastest_rate_per_s().max(im.fastest_rate_per_s()).max(i1.fastest_rate_per_s());
+        let rate = i0
+            .fastest_rate_squared_per_s2()
+            .max(im.fastest_rate_squared_per_s2())
+            .max(i1.fastest_rate_squared_per_s2())
+            .sqrt();
         let n = Self::substeps(&self.params, h, rate)?;
         let x = if n == 1 && config.stall_crossing_fraction(&m0, &m1).is_none() {
             // The common case: one substep per communication step, its stages already built.

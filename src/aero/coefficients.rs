@@ -180,3 +180,16 @@ pub fn largest_root_modulus(p: f64, q: f64) -> f64 {
         q.sqrt()
     }
 }
+
+/// The square of [`largest_root_modulus`]: q itself for complex roots (|s|² = q), so
+/// a maximum over several blocks needs a square root only for real roots and at the end.
+#[inline]
+pub fn largest_root_modulus_squared(p: f64, q: f64) -> f64 {
+    let discriminant = p * p - 4.0 * q;
+    if discriminant >= 0.0 {
+        let r = 0.5 * (p.abs() + discriminant.sqrt());
+        r * r
+    } else {
+        q
+    }
+}

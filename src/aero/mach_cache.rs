@@ -47,7 +47,7 @@ impl MachTerms {
 
     /// ΔCz, ΔCm, ΔCd at effective angle `alpha_deg`: the table's deviations, or
     /// Appendix I's deltas (see [`StaticAirfoil::stall_deltas`]).
-    #[inline]
+    #[inline(always)]
     pub fn stall_deltas(&mut self, cfg: &AeroConfig, alpha_deg: f64) -> StallDeltas {
         match (cfg.airfoil, cfg.polar.as_deref()) {
             (AirfoilKind::Table, Some(polar)) => {
@@ -93,7 +93,7 @@ impl MachCache {
     }
 
     /// The terms of `cfg`'s airfoil at Mach number `mach`, computed if not memoized.
-    #[inline]
+    #[inline(always)]
     pub fn terms(&mut self, cfg: &AeroConfig, mach: f64) -> &mut MachTerms {
         let hit = match &self.entry {
             Some(e) => {
@@ -108,14 +108,22 @@ impl MachCache {
             None => false,
         };
         if !hit {
-            self.entry = None;
+            self.fill(cfg, mach);
         }
-        let entry = self.entry.get_or_insert_with(|| Entry {
-            mach_bits: mach.to_bits(),
-            airfoil: cfg.airfoil,
-            polar: cfg.polar.clone(),
-            terms: MachTerms::new(cfg, mach),
-        });
+        let entry = self.entry.get_or_insert_with(|| Entry::new(cfg, mach));
         &mut entry.terms
+    }
+
+    /// The miss path, out of line.
+    #[cold]
+    #[inline(never)]
+    fn fill(&mut self, cfg: &AeroConfig, mach: f64) {
+        self.entry = Some(Entry::new(cfg, mach));
+    }
+}
+
+impl Entry {
+    fn new(cfg: &AeroConfig, mach: f64) -> Self {
+        Self { mach_bits: mach.to_bits(), airfoil: cfg.airfoil, polar: cfg.polar.clone(), terms: MachTerms::new(cfg, mach) }
     }
 }

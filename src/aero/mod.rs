@@ -354,9 +354,15 @@ impl AeroInstant<'_> {
     /// Fastest eigenvalue modulus at this motion; see [`AeroConfig::fastest_rate_per_s`].
     #[inline]
     pub fn fastest_rate_per_s(&self) -> f64 {
+        self.fastest_rate_squared_per_s2().sqrt()
+    }
+
+    /// The square of [`AeroInstant::fastest_rate_per_s`], 1/s².
+    #[inline]
+    pub fn fastest_rate_squared_per_s2(&self) -> f64 {
         match &self.onera {
             None => 0.0,
-            Some(onera) => onera.fastest_rate_per_s(),
+            Some(onera) => onera.fastest_rate_squared_per_s2(),
         }
     }
 }

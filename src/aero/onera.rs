@@ -5,7 +5,7 @@
 //! carry π/180). The one SI → degree conversion is [`OneraKinematics::from_motion`]:
 //! W0 = V θ + ḣ and W1 = b θ̇ in deg·m/s, their rates in deg·m/s², α_eff in deg.
 
-use super::coefficients::{largest_root_modulus, StallCoefficients};
+use super::coefficients::{largest_root_modulus_squared, StallCoefficients};
 use super::mach_cache::MachCache;
 use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion};
 
@@ -89,7 +89,7 @@ pub struct OneraInstant {
 
 impl OneraInstant {
     /// The model at motion `m`; the Mach-only terms come from (and are memoized in) `cache`.
-    #[inline]
+    #[inline(always)]
     pub fn new(cfg: &AeroConfig, m: &Motion, cache: &mut MachCache) -> Self {
         let k = OneraKinematics::from_motion(cfg.semichord_m, m);
         let mach = cfg.mach(m);
@@ -226,13 +226,21 @@ impl OneraInstant {
     /// stall equations (roots of s² + a(V/b)s + r(V/b)²).
     #[inline]
     pub fn fastest_rate_per_s(&self) -> f64 {
+        self.fastest_rate_squared_per_s2().sqrt()
+    }
+
+    /// The square of [`OneraInstant::fastest_rate_per_s`] (a maximum over several
+    /// instants then needs one square root, not one per instant and block).
+    #[inline]
+    pub fn fastest_rate_squared_per_s2(&self) -> f64 {
         let eq = &self.equations;
         // The Γ1 block [[∂Γ̇1/∂Γ1, ∂Γ̇1/∂y], [∂ẏ/∂Γ1, ∂ẏ/∂y]] has s² − trace s + det.
         let trace = eq.gamma1_from_gamma1 + eq.aux_from_aux;
         let det = eq.gamma1_from_gamma1 * eq.aux_from_aux - eq.gamma1_from_aux * eq.aux_from_gamma1;
-        let mut fastest = largest_root_modulus(-trace, det);
+        let mut fastest = largest_root_modulus_squared(-trace, det);
         for i in 0..3 {
-            fastest = fastest.max(largest_root_modulus(eq.stall_damping_per_s[i], eq.stall_stiffness_per_s2[i]));
+            fastest =
+                fastest.max(largest_root_modulus_squared(eq.stall_damping_per_s[i], eq.stall_stiffness_per_s2[i]));
         }
         fastest
     }
