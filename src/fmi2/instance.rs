@@ -5,7 +5,7 @@
 
 use super::logger::{CallLog, Logger, LOG_ALL};
 use super::types::fmi2Status::{self, *};
-use crate::model::{Causality, Environment, Model, ModelError, VarType, Variability, Variable};
+use crate::model::{Causality, Description, Environment, Model, ModelError, VarType, Variability, Variable};
 use crate::state_codec::{checksum, Reader, Writer};
 use std::ffi::CString;
 
@@ -106,6 +106,8 @@ pub struct Instance {
     pub logger: Logger,
     pub state: MachineState,
     model: Box<dyn Model>,
+    /// `model.description()`, kept: it is asked for on every value accessed.
+    description: &'static Description,
     environment: Environment,
     start_time: f64,
     stop_time: Option<f64>,
@@ -123,6 +125,7 @@ impl Instance {
         Self {
             logger,
             state: MachineState::Instantiated,
+            description: model.description(),
             model,
             environment,
             start_time: 0.0,
@@ -149,7 +152,7 @@ impl Instance {
     pub fn finish(&self, function: &str, outcome: Outcome) -> fmi2Status {
         match outcome {
             Ok(status) => {
-                if self.logger.is_enabled(LOG_ALL) {
+                if self.logger.all_enabled() {
                     self.logger.log(fmi2OK, LOG_ALL, &format!("{function}: {status:?}"));
                 }
                 status
@@ -162,12 +165,12 @@ impl Instance {
     }
 
     fn variables(&self) -> &'static [Variable] {
-        self.model.description().variables
+        self.description.variables
     }
 
     /// Table index of `vr` for the accessor `ty`, or a message that says what `vr` is.
     fn index(&self, ty: VarType, vr: u32) -> Result<usize, String> {
-        let d = self.model.description();
+        let d = self.description;
         if let Some(i) = d.index_of(ty, vr) {
             return Ok(i);
         }
@@ -247,7 +250,7 @@ impl Instance {
         }
         for (k, (&vr, &value)) in vrs.iter().zip(values).enumerate() {
             // Indices were found above; a missing one here is impossible.
-            let i = if k < SET_BATCH { Some(found[k]) } else { self.model.description().index_of(ty, vr) };
+            let i = if k < SET_BATCH { Some(found[k]) } else { self.description.index_of(ty, vr) };
             if let Some(i) = i {
                 apply(&mut *self.model, i, value);
             }
@@ -354,7 +357,7 @@ impl Instance {
             }
         }
         for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(values) {
-            if let Some(i) = self.model.description().index_of(VarType::Real, vr) {
+            if let Some(i) = self.description.index_of(VarType::Real, vr) {
                 self.model.set_input_derivative(i, order, x);
             }
         }
@@ -450,7 +453,7 @@ impl Instance {
         let mut w = Writer::default();
         w.bytes.extend_from_slice(STATE_MAGIC);
         w.u32(STATE_VERSION);
-        w.u64(checksum(self.model.description().guid.as_bytes()));
+        w.u64(checksum(self.description.guid.as_bytes()));
         w.u64(0); // payload length, patched below
         let payload_start = w.bytes.len();
         // A state saved after an error restores to the last state that was good.
@@ -486,10 +489,10 @@ impl Instance {
             return Err(format!("serialized FMU state has version {version}; this FMU reads version {STATE_VERSION}"));
         }
         let model = r.u64().map_err(|e| e.0)?;
-        if model != checksum(self.model.description().guid.as_bytes()) {
+        if model != checksum(self.description.guid.as_bytes()) {
             return Err(format!(
                 "serialized FMU state belongs to another model, not {}",
-                self.model.description().model_identifier
+                self.description.model_identifier
             ));
         }
         let len = r.u64().map_err(|e| e.0)?;

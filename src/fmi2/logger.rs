@@ -19,6 +19,8 @@ pub struct Logger {
     categories: &'static [&'static str],
     /// One flag per declared category.
     enabled: Vec<bool>,
+    /// `enabled` of logAll, kept beside it: asked on every call (`Instance::finish`).
+    all_enabled: bool,
 }
 
 impl Logger {
@@ -35,13 +37,26 @@ impl Logger {
             .iter()
             .map(|c| logging_on || matches!(*c, LOG_WARNING | LOG_ERROR | LOG_FATAL | "logStatusDiscard"))
             .collect();
-        Self {
+        let mut logger = Self {
             callback,
             environment,
             instance_name: CString::new(instance_name.replace('\0', "")).unwrap_or_default(),
             categories,
             enabled,
-        }
+            all_enabled: false,
+        };
+        logger.update_all_enabled();
+        logger
+    }
+
+    fn update_all_enabled(&mut self) {
+        self.all_enabled = self.categories.iter().zip(&self.enabled).any(|(c, on)| *on && *c == LOG_ALL);
+    }
+
+    /// Whether logAll is on (every call is logged): one flag, no string comparison.
+    #[inline]
+    pub fn all_enabled(&self) -> bool {
+        self.all_enabled
     }
 
     /// fmi2SetDebugLogging (FMI 2.0, 2.1.5): on with no categories → every category;
@@ -51,6 +66,7 @@ impl Logger {
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), String> {
         if categories.is_empty() {
             self.enabled.iter_mut().for_each(|e| *e = on);
+            self.update_all_enabled();
             return Ok(());
         }
         let mut indices = Vec::with_capacity(categories.len());
@@ -71,13 +87,14 @@ impl Logger {
         for i in indices {
             self.enabled[i] = on;
         }
+        self.update_all_enabled();
         Ok(())
     }
 
     /// Whether messages of `category` are sent: its own switch, or `logAll` ("all
     /// messages", FMI 2.0 §2.4.5).
     pub fn is_enabled(&self, category: &str) -> bool {
-        self.categories.iter().zip(&self.enabled).any(|(c, on)| *on && (*c == category || *c == LOG_ALL))
+        self.all_enabled || self.categories.iter().zip(&self.enabled).any(|(c, on)| *on && *c == category)
     }
 
     /// Sends one message. `%` is doubled because the callback formats printf-style.
