@@ -15,10 +15,16 @@ use dynamic_stall::fmi2::types::*;
 use dynamic_stall::model::{Causality, VarType};
 use harness::*;
 use std::ffi::CStr;
+use std::sync::Mutex;
+
+/// The resident-memory test reads the whole process's RSS: the other test of this file
+/// must not allocate beside it, so the two run one after the other.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// One complete session per model, through every kind of call and error path.
 #[test]
 fn full_lifecycle_of_every_model_with_states_and_errors() {
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     for m in models() {
         // Failed instantiations allocate and free a logger on the way.
         let mut wrong = m.clone();
@@ -128,6 +134,7 @@ fn rss_bytes() -> u64 {
 /// the resident memory at the end equals that after the first 10 000 steps (within 256 KiB).
 #[test]
 fn long_run_keeps_resident_memory_flat() {
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let long = ["DYNAMIC_STALL_FULL", "DS_MILLION_STEPS"].iter().any(|k| std::env::var(k).is_ok_and(|v| v == "1"));
     let steps: usize = if long { 1_000_000 } else { 20_000 };
     for m in models() {
