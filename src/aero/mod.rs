@@ -299,19 +299,28 @@ impl AeroConfig {
     /// two midpoint evaluations, and reuse a substep's end for the next one's start.
     #[inline]
     pub fn at_motion(&self, m: &Motion) -> AeroInstant<'_> {
-        self.at_motion_cached(m, &mut mach_cache::MachCache::new())
+        self.at_motion_with(m, &mut mach_cache::MachTerms::new(self, self.mach(m)))
     }
 
     /// [`AeroConfig::at_motion`] with the Mach-only terms taken from (and memoized in)
     /// `cache`: the same result, computed once per Mach number instead of per instant.
-    #[inline]
+    #[inline(always)]
     pub fn at_motion_cached(&self, m: &Motion, cache: &mut mach_cache::MachCache) -> AeroInstant<'_> {
+        match self.model {
+            ModelKind::QuasiSteady => AeroInstant { config: self, motion: *m, onera: None },
+            ModelKind::Petot | ModelKind::Modified => self.at_motion_with(m, cache.terms(self, self.mach(m))),
+        }
+    }
+
+    /// The model at `m` with `terms` the Mach-only terms at `self.mach(m)`.
+    #[inline(always)]
+    fn at_motion_with(&self, m: &Motion, terms: &mut mach_cache::MachTerms) -> AeroInstant<'_> {
         AeroInstant {
             config: self,
             motion: *m,
             onera: match self.model {
                 ModelKind::QuasiSteady => None,
-                ModelKind::Petot | ModelKind::Modified => Some(onera::OneraInstant::new(self, m, cache)),
+                ModelKind::Petot | ModelKind::Modified => Some(onera::OneraInstant::new(self, m, terms)),
             },
         }
     }
@@ -339,15 +348,21 @@ impl AeroInstant<'_> {
     /// Loads at this motion; see [`AeroConfig::loads`].
     #[inline]
     pub fn loads(&self, x: &AeroState) -> Loads {
-        self.loads_cached(x, &mut mach_cache::MachCache::new())
+        let mut terms = mach_cache::MachTerms::new(self.config, self.config.mach(&self.motion));
+        self.loads_with(x, &mut terms)
     }
 
     /// [`AeroInstant::loads`] with the Mach-only terms from `cache`.
     #[inline]
     pub fn loads_cached(&self, x: &AeroState, cache: &mut mach_cache::MachCache) -> Loads {
+        self.loads_with(x, cache.terms(self.config, self.config.mach(&self.motion)))
+    }
+
+    #[inline]
+    fn loads_with(&self, x: &AeroState, terms: &mut mach_cache::MachTerms) -> Loads {
         match &self.onera {
-            None => quasi_steady::loads(self.config, &self.motion, cache),
-            Some(onera) => onera.loads(self.config, x, cache),
+            None => quasi_steady::loads(self.config, &self.motion, terms),
+            Some(onera) => onera.loads(self.config, x, terms),
         }
     }
 

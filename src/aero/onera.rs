@@ -6,7 +6,7 @@
 //! W0 = V θ + ḣ and W1 = b θ̇ in deg·m/s, their rates in deg·m/s², α_eff in deg.
 
 use super::coefficients::{largest_root_modulus_squared, StallCoefficients};
-use super::mach_cache::MachCache;
+use super::mach_cache::MachTerms;
 use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion};
 
 /// Degrees per radian: the single SI → degree factor of the ONERA equations.
@@ -88,12 +88,12 @@ pub struct OneraInstant {
 }
 
 impl OneraInstant {
-    /// The model at motion `m`; the Mach-only terms come from (and are memoized in) `cache`.
+    /// The model at motion `m`, with `terms` the Mach-only terms at `cfg.mach(m)` (from a
+    /// [`super::mach_cache::MachCache`], or fresh).
     #[inline(always)]
-    pub fn new(cfg: &AeroConfig, m: &Motion, cache: &mut MachCache) -> Self {
+    pub fn new(cfg: &AeroConfig, m: &Motion, terms: &mut MachTerms) -> Self {
         let k = OneraKinematics::from_motion(cfg.semichord_m, m);
-        let mach = cfg.mach(m);
-        let terms = cache.terms(cfg, mach);
+        let mach = terms.factors.mach;
         let deltas = terms.stall_deltas(cfg, k.alpha_eff_deg);
         let airfoil = &terms.airfoil;
         // Angles measured from zero lift (α0 = 0 except for cambered tables): the
@@ -192,10 +192,10 @@ impl OneraInstant {
     ///   CM = CmL + [(σ̃m + dm) b Ẇ0 + σm V W1 + sm b Ẇ1 + V Γm2] / V²,
     ///   CD = CdL + [σd b Ẇ0 + V Γd2] / V².
     #[inline]
-    pub fn loads(&self, cfg: &AeroConfig, x: &AeroState, cache: &mut MachCache) -> Loads {
+    /// `terms` are the Mach-only terms at this instant's Mach number, `self.mach`.
+    pub fn loads(&self, cfg: &AeroConfig, x: &AeroState, terms: &mut MachTerms) -> Loads {
         let k = &self.kinematics;
         let st = StallCoefficients::new(&cfg.onera, self.delta_lift, k.alpha_eff_deg);
-        let terms = cache.terms(cfg, self.mach);
         let load = terms.load();
         let airfoil = &terms.airfoil;
         let linear = airfoil.linear(k.alpha_eff_deg);

@@ -1,7 +1,7 @@
 //! The quasi-steady loads of Eqs. 22–23: Greenberg's theory with C(k) = 1, in radians
 //! with the thin-airfoil slope 2π as printed. No states; drag is the static linear CdL.
 
-use super::mach_cache::MachCache;
+use super::mach_cache::MachTerms;
 use super::onera::DEG_PER_RAD;
 use super::{AeroConfig, Loads, Motion};
 use std::f64::consts::PI;
@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 ///   CD = CdL (choice: the paper gives no quasi-steady drag).
 /// W0 = Vθ + ḣ, W1 = bθ̇ (m/s), Ẇ0 = ḧ + V̇θ + Vθ̇, Ẇ1 = bθ̈ (m/s²).
 #[inline]
-pub fn loads(cfg: &AeroConfig, m: &Motion, cache: &mut MachCache) -> Loads {
+pub fn loads(cfg: &AeroConfig, m: &Motion, terms: &MachTerms) -> Loads {
     let b = cfg.semichord_m;
     let v = m.velocity_mps;
     let w0_mps = v * m.pitch_rad + m.plunge_vel_mps;
@@ -25,7 +25,7 @@ pub fn loads(cfg: &AeroConfig, m: &Motion, cache: &mut MachCache) -> Loads {
     // Eq. 23
     let cm = (-0.25 * PI * b * w0_rate_mps2 - 0.25 * PI * v * w1_mps - (3.0 * PI / 16.0) * b * w1_rate_mps2) * inv_v2;
     let alpha_eff_rad = w0_mps / v;
-    let airfoil = &cache.terms(cfg, cfg.mach(m)).airfoil;
+    let airfoil = &terms.airfoil;
     let cd = airfoil.linear(alpha_eff_rad * DEG_PER_RAD).drag;
     super::loads_from_coefficients(cfg, v, (cl, cm, cd), alpha_eff_rad, airfoil, 0.0)
 }
