@@ -623,8 +623,9 @@ impl Model for DynamicStall {
 
     fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<()> {
         let sm = self.step_motion(t);
-        for m in [sm.at(0.0), sm.at(h)] {
-            self.config.check_motion(&m)?;
+        let (m0, mm, m1) = (sm.at(0.0), sm.at(0.5 * h), sm.at(h));
+        for m in [&m0, &m1] {
+            self.config.check_motion(m)?;
         }
         let (s_low, v_low) = Self::lowest_velocity(&sm, h);
         if !(v_low > 0.0) {
@@ -636,7 +637,6 @@ impl Model for DynamicStall {
         }
         let config = &self.config;
         let cache = &mut self.mach_cache;
-        let (m0, mm, m1) = (sm.at(0.0), sm.at(0.5 * h), sm.at(h));
         let i0 = config.at_motion_cached(&m0, cache);
         let im = config.at_motion_cached(&mm, cache);
         let i1 = config.at_motion_cached(&m1, cache);
