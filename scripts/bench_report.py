@@ -22,6 +22,7 @@ import subprocess
 TARGETS = {
     ("core", "rk4_substep", "modified", "deep_stall"): (150.0, "≤ 150 ns/substep"),
     ("core", "rk4_substep_frozen", "modified", "deep_stall"): (150.0, "≤ 150 ns/substep"),
+    ("core", "rk4_substep_chained", "modified", "deep_stall"): (150.0, "≤ 150 ns/substep"),
     ("derived", "do_step_alone", "modified", "deep_stall"): (300.0, "≤ 300 ns (fmi2DoStep)"),
     ("cabi", "cabi_step", "modified", "deep_stall"): (300.0, "≤ 300 ns (if Set/Get count)"),
     ("derived", "fmu_share_of_fmpy_loop", "modified", "deep_stall"): (10.0, "≤ 10 %"),
@@ -32,7 +33,7 @@ TARGETS = {
 
 # The order of the table.
 ORDER = [
-    "rk4_substep", "rk4_substep_frozen", "derivatives", "loads", "fastest_rate_per_s", "check_motion", "model_step",
+    "rk4_substep", "rk4_substep_frozen", "rk4_substep_chained", "derivatives", "loads", "fastest_rate_per_s", "check_motion", "model_step",
     "cabi_step", "do_step_alone", "cabi_step_differentiate", "callgrind_ir_per_step",
     "callgrind_ir_do_step", "callgrind_ir_set_real", "callgrind_ir_get_real",
     "fmpy_loop", "fmpy_loop_cpu", "fmpy_simulate", "fmu_share_of_fmpy_loop", "fmu_share_of_fmpy_simulate",

@@ -274,6 +274,9 @@ impl AeroConfig {
     /// Allocation-free; no panics for finite input.
     #[inline]
     pub fn derivatives(&self, m: &Motion, x: &AeroState) -> AeroState {
+        if self.model == ModelKind::QuasiSteady {
+            return AeroState::zeros();
+        }
         self.at_motion(m).derivatives(x)
     }
 
@@ -299,7 +302,12 @@ impl AeroConfig {
     /// two midpoint evaluations, and reuse a substep's end for the next one's start.
     #[inline]
     pub fn at_motion(&self, m: &Motion) -> AeroInstant<'_> {
-        self.at_motion_with(m, &mut mach_cache::MachTerms::new(self, self.mach(m)))
+        match self.model {
+            ModelKind::QuasiSteady => AeroInstant { config: self, motion: *m, onera: None },
+            ModelKind::Petot | ModelKind::Modified => {
+                self.at_motion_with(m, &mut mach_cache::MachTerms::new(self, self.mach(m)))
+            }
+        }
     }
 
     /// [`AeroConfig::at_motion`] with the Mach-only terms taken from (and memoized in)
