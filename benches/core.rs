@@ -17,7 +17,8 @@
 //!   cargo test --bench core                           one short smoke pass (what CI runs)
 //!
 //! Motion: pitch about the quarter chord θ(t) = θ0 + Δθ sin ωt with ω = 2kV/c, no plunge,
-//! V = M·a (a = 330 m/s, NACA 0012 defaults), communication step 0.00314 s with one
+//! V = M·a (a = 330 m/s, NACA 0012 defaults; `deep_stall_pulsating`: V = M·a (1 + 0.2 sin ωt),
+//! so that the Mach number differs at every instant), communication step 0.00314 s with one
 //! RK4 substep per step, as the FMU takes it at the default `max_step`. Each
 //! communication step's motion polynomial (`StepMotion`) is precomputed for 1024 steps
 //! (about 25 cycles) and replayed cyclically; the states run on through the cycles, so
@@ -46,11 +47,23 @@ struct Case {
     amplitude_deg: f64,
     reduced_frequency: f64,
     mach: f64,
+    /// Pulsating flow: V = V0 (1 + λ sin ωt), in phase with the pitch (0: steady flow).
+    velocity_amplitude: f64,
 }
 
-const CASES: [Case; 2] = [
-    Case { name: "attached", mean_deg: 5.0, amplitude_deg: 2.0, reduced_frequency: 0.1, mach: 0.3 },
-    Case { name: "deep_stall", mean_deg: 15.0, amplitude_deg: 10.0, reduced_frequency: 0.1, mach: 0.3 },
+const CASES: [Case; 3] = [
+    Case { name: "attached", mean_deg: 5.0, amplitude_deg: 2.0, reduced_frequency: 0.1, mach: 0.3, velocity_amplitude: 0.0 },
+    Case { name: "deep_stall", mean_deg: 15.0, amplitude_deg: 10.0, reduced_frequency: 0.1, mach: 0.3, velocity_amplitude: 0.0 },
+    // Deep stall in pulsating flow (a rotor section in forward flight): the Mach number
+    // changes at every instant, so the per-Mach memo never hits.
+    Case {
+        name: "deep_stall_pulsating",
+        mean_deg: 15.0,
+        amplitude_deg: 10.0,
+        reduced_frequency: 0.1,
+        mach: 0.3,
+        velocity_amplitude: 0.2,
+    },
 ];
 
 const MODELS: [(&str, ModelKind, i32); 3] = [
@@ -66,11 +79,13 @@ impl Case {
         let omega = self.reduced_frequency * v / config.semichord_m;
         let (amp, mean) = (self.amplitude_deg.to_radians(), self.mean_deg.to_radians());
         let (s, c) = (omega * t).sin_cos();
+        let lambda = self.velocity_amplitude;
         Motion {
             pitch_rad: mean + amp * s,
             pitch_rate_radps: amp * omega * c,
             pitch_acc_radps2: -amp * omega * omega * s,
-            velocity_mps: v,
+            velocity_mps: v * (1.0 + lambda * s),
+            velocity_rate_mps2: v * lambda * omega * c,
             ..Motion::default()
         }
     }

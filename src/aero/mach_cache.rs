@@ -71,20 +71,30 @@ impl MachTerms {
     }
 }
 
-/// One memo entry: the terms and their key.
+/// The memo: the terms of the last Mach number asked for, and their key (see the
+/// module docs). Not part of an instance's state: rebuilt on demand, it never changes a
+/// result. A miss overwrites the terms in place.
 #[derive(Clone, Debug)]
-struct Entry {
+pub struct MachCache {
+    /// false until the first `terms`: `terms` then hold a placeholder.
+    valid: bool,
     mach_bits: u64,
     airfoil: AirfoilKind,
     polar: Option<Arc<Polar>>,
     terms: MachTerms,
 }
 
-/// The memo: the terms of the last Mach number asked for (see the module docs).
-/// Not part of an instance's state: it is rebuilt on demand and never changes a result.
-#[derive(Clone, Debug, Default)]
-pub struct MachCache {
-    entry: Option<Entry>,
+impl Default for MachCache {
+    fn default() -> Self {
+        let placeholder = AeroConfig::default();
+        Self {
+            valid: false,
+            mach_bits: 0,
+            airfoil: placeholder.airfoil,
+            polar: None,
+            terms: MachTerms::new(&placeholder, 0.0),
+        }
+    }
 }
 
 impl MachCache {
@@ -95,35 +105,35 @@ impl MachCache {
     /// The terms of `cfg`'s airfoil at Mach number `mach`, computed if not memoized.
     #[inline(always)]
     pub fn terms(&mut self, cfg: &AeroConfig, mach: f64) -> &mut MachTerms {
-        let hit = match &self.entry {
-            Some(e) => {
-                e.mach_bits == mach.to_bits()
-                    && e.airfoil == cfg.airfoil
-                    && match (&e.polar, &cfg.polar) {
-                        (None, None) => true,
-                        (Some(a), Some(b)) => Arc::ptr_eq(a, b),
-                        _ => false,
-                    }
-            }
-            None => false,
-        };
+        let hit = self.valid
+            && self.mach_bits == mach.to_bits()
+            && self.airfoil == cfg.airfoil
+            && match (&self.polar, &cfg.polar) {
+                (None, None) => true,
+                (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+                _ => false,
+            };
         if !hit {
             self.fill(cfg, mach);
         }
-        let entry = self.entry.get_or_insert_with(|| Entry::new(cfg, mach));
-        &mut entry.terms
+        &mut self.terms
     }
 
-    /// The miss path, out of line.
-    #[cold]
+    /// The miss path, out of line (at every instant in pulsating flow, where each instant
+    /// has its own Mach number).
     #[inline(never)]
     fn fill(&mut self, cfg: &AeroConfig, mach: f64) {
-        self.entry = Some(Entry::new(cfg, mach));
-    }
-}
-
-impl Entry {
-    fn new(cfg: &AeroConfig, mach: f64) -> Self {
-        Self { mach_bits: mach.to_bits(), airfoil: cfg.airfoil, polar: cfg.polar.clone(), terms: MachTerms::new(cfg, mach) }
+        let same_polar = match (&self.polar, &cfg.polar) {
+            (None, None) => true,
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        };
+        if !same_polar {
+            self.polar = cfg.polar.clone();
+        }
+        self.valid = true;
+        self.mach_bits = mach.to_bits();
+        self.airfoil = cfg.airfoil;
+        self.terms = MachTerms::new(cfg, mach);
     }
 }
