@@ -137,3 +137,84 @@ impl MachCache {
         self.terms = MachTerms::new(cfg, mach);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aero::{AeroState, ModelKind, Motion};
+
+    /// A motion in deep stall at velocity `v` (so that M = v/330 changes with it).
+    fn motion(v: f64, pitch_deg: f64) -> Motion {
+        Motion {
+            pitch_rad: pitch_deg.to_radians(),
+            pitch_rate_radps: 0.7,
+            pitch_acc_radps2: -3.0,
+            plunge_vel_mps: 0.4,
+            velocity_mps: v,
+            velocity_rate_mps2: 2.5,
+            ..Motion::default()
+        }
+    }
+
+    fn polar(scale: f64) -> Arc<Polar> {
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/resources/DynamicStall/naca0012_M0.3.csv"))
+            .expect("shipped polar");
+        let p = Polar::parse(&text, "naca0012_M0.3.csv").expect("parses");
+        let n = p.alpha_deg.len();
+        let cl: Vec<f64> = p.cl.iter().map(|c| c * scale).collect();
+        Arc::new(Polar::from_rows("scaled.csv", p.alpha_deg.clone(), cl, p.cd.clone(), p.cm.clone()).unwrap_or_else(|e| {
+            panic!("{n} rows: {e:?}")
+        }))
+    }
+
+    /// Truth: a fresh evaluation (no memo). Whatever the memo held before — another Mach
+    /// number, another airfoil, another polar at possibly the same address — the memoized
+    /// derivatives, rate bound and loads are the fresh ones, bit for bit.
+    #[test]
+    fn memo_never_changes_a_result() {
+        let x = AeroState::from_fn(|i, _| 0.1 * (i as f64 + 1.0));
+        let mut cache = MachCache::new();
+        let mut checked = 0;
+        for model in [ModelKind::Petot, ModelKind::Modified, ModelKind::QuasiSteady] {
+            let mut configs = vec![
+                AeroConfig { model, ..AeroConfig::default() },
+                AeroConfig { model, airfoil: AirfoilKind::Naca23010, ..AeroConfig::default() },
+                AeroConfig { model, mach_from_velocity: false, mach_number: 0.45, ..AeroConfig::default() },
+            ];
+            for scale in [1.0, 0.8] {
+                configs.push(AeroConfig { model, airfoil: AirfoilKind::Table, polar: Some(polar(scale)), ..AeroConfig::default() });
+            }
+            // Each config twice in a row (hits) and interleaved with the others (misses),
+            // at repeated and at new velocities, attached and stalled.
+            for round in 0..2 {
+                for cfg in configs.iter().chain(configs.iter().rev()) {
+                    for (v, pitch) in [(99.0, 18.0), (99.0, 18.0), (120.0, 4.0), (99.0, 22.0), (140.0, -17.0)] {
+                        let m = motion(v + round as f64, pitch);
+                        let fresh = cfg.at_motion(&m);
+                        let memo = cfg.at_motion_cached(&m, &mut cache);
+                        assert_eq!(memo.derivatives(&x), fresh.derivatives(&x), "{cfg:?} at {m:?}");
+                        assert_eq!(memo.fastest_rate_per_s().to_bits(), fresh.fastest_rate_per_s().to_bits());
+                        assert_eq!(memo.loads_cached(&x, &mut cache), fresh.loads(&x), "{cfg:?} at {m:?}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 3 * 2 * 10 * 5);
+    }
+
+    /// A table swapped for another (a new polar, as after re-initialization) is not served
+    /// from the memo of the old one: the lift equations follow the new table.
+    #[test]
+    fn a_new_polar_is_a_miss() {
+        let x = AeroState::zeros();
+        let m = motion(99.0, 8.0);
+        let mut cache = MachCache::new();
+        let a = AeroConfig { airfoil: AirfoilKind::Table, polar: Some(polar(1.0)), ..AeroConfig::default() };
+        let b = AeroConfig { polar: Some(polar(0.5)), ..a.clone() };
+        let da = a.at_motion_cached(&m, &mut cache).derivatives(&x);
+        let db = b.at_motion_cached(&m, &mut cache).derivatives(&x);
+        assert_eq!(db, b.at_motion(&m).derivatives(&x));
+        assert_ne!(da, db, "half the lift slope must change dΓ1/dt");
+    }
+}
