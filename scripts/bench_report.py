@@ -148,9 +148,9 @@ def main():
             verdict = f"{target[1]}: {'met' if med <= target[0] else 'MISSED'}"
         table.append(dict(r, median=med, min=lo, max=hi, target=target[1] if target else None,
                           met=(med <= target[0]) if target else None))
-        r["_line"] = (f"{r['name']:<27} {r['model']:<13} {r['case']:<11} {fmt(med, r['unit']):>10} "
+        r["_line"] = (f"{r['name']:<27} {r['model']:<13} {r['case']:<20} {fmt(med, r['unit']):>10} "
                       f"{fmt(lo, r['unit']):>10}–{fmt(hi, r['unit']):<10} {r['unit'] + '/' + r['per']:<19} {verdict}")
-    print(f"{'benchmark':<27} {'model':<13} {'case':<11} {'median':>10} {'min–max':^21} {'unit':<19} target")
+    print(f"{'benchmark':<27} {'model':<13} {'case':<20} {'median':>10} {'min–max':^21} {'unit':<19} target")
     for r in rows:
         print(r["_line"])
 
