@@ -170,19 +170,9 @@ impl StallCoefficients {
     }
 }
 
-/// Largest modulus of the roots of s² + p s + q (real coefficients).
-#[inline]
-pub fn largest_root_modulus(p: f64, q: f64) -> f64 {
-    let discriminant = p * p - 4.0 * q;
-    if discriminant >= 0.0 {
-        0.5 * (p.abs() + discriminant.sqrt())
-    } else {
-        q.sqrt()
-    }
-}
-
-/// The square of [`largest_root_modulus`]: q itself for complex roots (|s|² = q), so
-/// a maximum over several blocks needs a square root only for real roots and at the end.
+/// The square of the largest modulus of the roots of s² + p s + q (real coefficients):
+/// q itself for complex roots (|s|² = q), so that a maximum over several blocks needs a
+/// square root only for real roots and at the end.
 #[inline]
 pub fn largest_root_modulus_squared(p: f64, q: f64) -> f64 {
     let discriminant = p * p - 4.0 * q;
