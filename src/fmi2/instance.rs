@@ -169,11 +169,19 @@ impl Instance {
     }
 
     /// Table index of `vr` for the accessor `ty`, or a message that says what `vr` is.
+    #[inline]
     fn index(&self, ty: VarType, vr: u32) -> Result<usize, String> {
-        let d = self.description;
-        if let Some(i) = d.index_of(ty, vr) {
-            return Ok(i);
+        match self.description.index_of(ty, vr) {
+            Some(i) => Ok(i),
+            None => Err(self.not_a_variable(ty, vr)),
         }
+    }
+
+    /// The message for a value reference that is not one of the `ty` variables.
+    #[cold]
+    #[inline(never)]
+    fn not_a_variable(&self, ty: VarType, vr: u32) -> String {
+        let d = self.description;
         let other = [VarType::Real, VarType::Integer, VarType::Boolean, VarType::String]
             .into_iter()
             .filter(|&t| t != ty)
@@ -184,16 +192,17 @@ impl Instance {
             VarType::Boolean => "Boolean",
             VarType::String => "String",
         };
-        Err(match other {
+        match other {
             Some(i) => {
                 let v = &d.variables[i];
                 format!("value reference {vr} is {} ({:?}), not one of the {accessor} variables", v.name, v.var_type)
             }
             None => format!("unknown value reference {vr} for {accessor} variables"),
-        })
+        }
     }
 
     /// Whether variable `v` may be set now (FMI 2.0 section 2.2.7, Co-Simulation).
+    #[inline]
     fn settable(&self, v: &Variable) -> Result<(), String> {
         use MachineState::*;
         let ok = match v.causality {
@@ -203,24 +212,29 @@ impl Instance {
                 Variability::Tunable => matches!(self.state, Instantiated | InitializationMode | StepComplete),
                 _ => false,
             },
-            _ => {
-                return Err(format!(
-                    "variable {} ({:?}) cannot be set: only inputs and parameters can",
-                    v.name, v.causality
-                ))
-            }
+            _ => false,
         };
         if ok {
             Ok(())
         } else {
-            Err(format!(
+            Err(self.not_settable(v))
+        }
+    }
+
+    /// The message for a variable that cannot be set now, or at all.
+    #[cold]
+    #[inline(never)]
+    fn not_settable(&self, v: &Variable) -> String {
+        match v.causality {
+            Causality::Input | Causality::Parameter => format!(
                 "variable {} ({:?} {:?}) cannot be set in state {}{}",
                 v.name,
                 v.variability,
                 v.causality,
                 self.state.name(),
                 if v.variability == Variability::Fixed { ": fixed parameters are set before initialization ends" } else { "" }
-            ))
+            ),
+            _ => format!("variable {} ({:?}) cannot be set: only inputs and parameters can", v.name, v.causality),
         }
     }
 
