@@ -320,17 +320,11 @@ impl AeroConfig {
         }
     }
 
-    /// The model at `m` with `terms` the Mach-only terms at `self.mach(m)`.
+    /// The ONERA model (Petot or modified) at `m`, with `terms` the Mach-only terms at
+    /// `self.mach(m)`.
     #[inline(always)]
     fn at_motion_with(&self, m: &Motion, terms: &mut mach_cache::MachTerms) -> AeroInstant<'_> {
-        AeroInstant {
-            config: self,
-            motion: *m,
-            onera: match self.model {
-                ModelKind::QuasiSteady => None,
-                ModelKind::Petot | ModelKind::Modified => Some(onera::OneraInstant::new(self, m, terms)),
-            },
-        }
+        AeroInstant { config: self, motion: *m, onera: Some(onera::OneraInstant::new(self, m, terms)) }
     }
 }
 

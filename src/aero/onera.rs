@@ -76,7 +76,7 @@ pub struct StateEquations {
 
 /// Everything the state equations and loads need at one motion, evaluated once: the
 /// equations themselves, and the few angle-dependent values the loads add to the
-/// Mach-only terms of the [`MachCache`].
+/// Mach-only terms of the [`super::mach_cache::MachCache`].
 #[derive(Clone, Copy, Debug)]
 pub struct OneraInstant {
     pub kinematics: OneraKinematics,
@@ -191,8 +191,8 @@ impl OneraInstant {
     ///   CL = [s b Ẇ0 + k̃ b Ẇ1 + V Γ1 + V Γ2] / V²,
     ///   CM = CmL + [(σ̃m + dm) b Ẇ0 + σm V W1 + sm b Ẇ1 + V Γm2] / V²,
     ///   CD = CdL + [σd b Ẇ0 + V Γd2] / V².
-    #[inline]
     /// `terms` are the Mach-only terms at this instant's Mach number, `self.mach`.
+    #[inline]
     pub fn loads(&self, cfg: &AeroConfig, x: &AeroState, terms: &mut MachTerms) -> Loads {
         let k = &self.kinematics;
         let st = StallCoefficients::new(&cfg.onera, self.delta_lift, k.alpha_eff_deg);
