@@ -29,7 +29,7 @@ use dynamic_stall::aero::{AeroConfig, AeroState, ModelKind, Motion};
 use dynamic_stall::kinematics::StepMotion;
 use dynamic_stall::model::{Environment, Model, NoLog};
 use dynamic_stall::ode::{rk4_step, rk4_step_frozen};
-use dynamic_stall::slave::DynamicStall;
+use dynamic_stall::models::dynamic_stall::DynamicStall;
 use dynamic_stall::variables::dynamic_stall::idx;
 use std::hint::black_box;
 use std::time::Duration;

@@ -22,7 +22,7 @@ use nalgebra::{Matrix2, SVector, Vector2};
 
 use crate::aero::{AeroConfig, AeroState, Loads, ModelKind, Motion, N_STATES};
 use crate::ode::{rk4_step, RK4_STABLE_RADIUS};
-use crate::section::{SectionParameters, SectionState};
+use crate::typical_section::{SectionParameters, SectionState};
 
 /// Number of combined states: 4 structural, then the aerodynamic ones.
 pub const N_COMBINED: usize = 4 + N_STATES;
@@ -490,8 +490,8 @@ mod tests {
             let n = (0.5 / h).round() as usize;
             let mut last = CombinedState::zeros();
             simulate(&sys, Aeroelastic::initial(x0), h, n, DivergenceBounds::default(), |s| last = s.state);
-            let exact = crate::section::Propagator::new(&sys.section, 0.5)
-                .advance(&x0, &crate::section::LoadPolynomial::default());
+            let exact = crate::typical_section::Propagator::new(&sys.section, 0.5)
+                .advance(&x0, &crate::typical_section::LoadPolynomial::default());
             (Aeroelastic::structure(&last) - exact).amax()
         };
         let (e1, e2) = (error(0.0025), error(0.00125));

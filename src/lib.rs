@@ -7,12 +7,15 @@
 //! - [`fmi2`]: the only unsafe code: C types, the exported `fmi2*` functions
 //!   (catch_unwind, state mask, null checks), logger, FMU states. Generic over [`model::Model`].
 //! - [`model`]: what the layer needs of a model; [`variables`]: the tables `build.rs`
-//!   generates from `modelDescription/`; [`registry`]: GUID → model.
-//! - [`slave`]: the DynamicStall model: parameters, inputs, substeps, outputs, state.
-//! - [`section`]: the AirfoilSection model, the 2-DOF typical section of Eq. 24.
+//!   generates from `modelDescription/<ID>/modelDescription.xml`, one folder per FMU.
+//! - [`models`]: one module per FMU, the adapters from the variable table to the physics,
+//!   and the GUID → model dispatch generated from the same folders:
+//!   [`models::dynamic_stall`] (parameters, inputs, substeps, outputs, state) and
+//!   [`models::airfoil_section`] (the typical section behind the FMI layer).
+//! - [`typical_section`]: the 2-DOF typical section of Eq. 24 and its exact propagator.
 //! - [`aeroelastic`]: section + aerodynamics in one RK4, the co-simulation's cross-check.
 //! - [`kinematics`]: rates from the inputs or from sampled inputs and host derivatives.
-//! - [`aero`]: the physics, no FMI in sight.
+//! - [`aero`]: the aerodynamics, no FMI in sight; [`aero::polar`] reads table polars.
 //! - [`ode`]: RK4; [`state_codec`]: the byte form of FMU states.
 
 pub mod aero;
@@ -20,10 +23,8 @@ pub mod aeroelastic;
 pub mod fmi2;
 pub mod kinematics;
 pub mod model;
+pub mod models;
 pub mod ode;
-pub mod polar;
-pub mod registry;
-pub mod section;
-pub mod slave;
 pub mod state_codec;
+pub mod typical_section;
 pub mod variables;

@@ -126,12 +126,6 @@ impl fmt::Display for ModelError {
 
 impl std::error::Error for ModelError {}
 
-impl From<crate::aero::AeroError> for ModelError {
-    fn from(e: crate::aero::AeroError) -> Self {
-        ModelError(e.0)
-    }
-}
-
 pub type ModelResult<T> = Result<T, ModelError>;
 
 /// Where the host said the FMU's resources are, as a local path (None if the host gave none).

@@ -153,7 +153,7 @@ impl StaticAirfoil {
     }
 
     /// A tabulated polar's linear parts (one Mach number: the table's; see docs/polars.md).
-    fn from_table(polar: Option<&crate::polar::Polar>, mach: f64) -> Self {
+    fn from_table(polar: Option<&crate::aero::polar::Polar>, mach: f64) -> Self {
         let (slope, alpha0, upper, lower, cd0, cm0, cm_slope, range) = match polar {
             Some(p) => {
                 let l = &p.linear;

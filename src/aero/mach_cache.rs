@@ -16,7 +16,7 @@
 use super::airfoil::{StallDeltas, StallMachTerms, StaticAirfoil};
 use super::coefficients::{LoadCoefficients, MachFactors, StateCoefficients};
 use super::{AeroConfig, AirfoilKind};
-use crate::polar::Polar;
+use crate::aero::polar::Polar;
 use std::sync::Arc;
 
 /// The terms of one Mach number for one airfoil.

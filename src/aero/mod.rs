@@ -12,7 +12,8 @@ pub mod coefficients;
 pub mod mach_cache;
 pub mod onera;
 pub mod quasi_steady;
-pub mod validation;
+pub mod input_checks;
+pub mod polar;
 
 #[cfg(test)]
 mod tests;
@@ -37,7 +38,7 @@ pub enum AirfoilKind {
     Naca0012,
     /// Appendix II: linear data, attached flow only.
     Naca23010,
-    /// A tabulated static polar ([`crate::polar::Polar`], in [`AeroConfig::polar`]).
+    /// A tabulated static polar ([`crate::aero::polar::Polar`], in [`AeroConfig::polar`]).
     Table,
 }
 
@@ -125,7 +126,7 @@ pub struct AeroConfig {
     pub onera: OneraCoefficients,
     pub lift_deficiency: LiftDeficiency,
     /// The static polar of `airfoil = Table` (shared, read-only; None otherwise).
-    pub polar: Option<std::sync::Arc<crate::polar::Polar>>,
+    pub polar: Option<std::sync::Arc<crate::aero::polar::Polar>>,
 }
 
 impl Default for AeroConfig {
@@ -251,13 +252,13 @@ impl AeroConfig {
     /// for lift, moment, drag); the C(k) denominator stable (ck_B2, ck_B3 > 0).
     /// The message names the FMU variable (`semichord`, `lift_a0`, `ck_B3`, ...) and its value.
     pub fn validate(&self) -> Result<(), AeroError> {
-        validation::validate_config(self)
+        input_checks::validate_config(self)
     }
 
     /// Checks a motion: every field finite; velocity > 0; Mach number in use < 1.
     /// The message names the FMU input variable (`pitch`, `velocity`, ...) and its value.
     pub fn check_motion(&self, m: &Motion) -> Result<(), AeroError> {
-        validation::check_motion(self, m)
+        input_checks::check_motion(self, m)
     }
 
     /// Mach number in use: V/speed_of_sound if `mach_from_velocity`, else `mach_number`.

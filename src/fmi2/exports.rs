@@ -170,10 +170,10 @@ pub extern "C" fn fmi2Instantiate(
                 return std::ptr::null_mut();
             }
         };
-        let Some(model) = crate::registry::create(guid) else {
+        let Some(model) = crate::models::create(guid) else {
             report(&format!(
                 "fmuGUID = {guid} does not match this binary's model descriptions ({})",
-                crate::registry::known_guids().join(", ")
+                crate::models::known_guids().join(", ")
             ));
             return std::ptr::null_mut();
         };

@@ -6,7 +6,7 @@ use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
 use dynamic_stall::model::{Environment, Model, NoLog};
-use dynamic_stall::slave::DynamicStall;
+use dynamic_stall::models::dynamic_stall::DynamicStall;
 use dynamic_stall::variables::dynamic_stall::idx;
 
 const USAGE: &str = "\

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 use dynamic_stall::aero::ModelKind;
 use dynamic_stall::aeroelastic::{benettin, simulate, Aeroelastic, BenettinSettings, DivergenceBounds};
-use dynamic_stall::section::SectionState;
+use dynamic_stall::typical_section::SectionState;
 
 const USAGE: &str = "\
 usage: aeroelastic-monolithic [options]

@@ -7,7 +7,7 @@ use crate::aero::{AeroConfig, AeroInstant, AeroState, AirfoilKind, Loads, ModelK
 use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
 use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
-use crate::polar::Polar;
+use crate::aero::polar::Polar;
 use crate::state_codec::{Reader, Writer};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -1,0 +1,36 @@
+//! The models this binary serves, one module per FMU: `models::<snake id>` holds the type
+//! `<ModelIdentifier>` that implements [`Model`] for the FMU described by
+//! `modelDescription/<ModelIdentifier>/modelDescription.xml`. The list of FMUs is those
+//! folders: build.rs generates [`DESCRIPTIONS`] and the GUID dispatch from them, so an FMU
+//! folder without its model module does not compile.
+
+use crate::aero::AeroError;
+use crate::model::{Model, ModelError};
+use crate::typical_section::SectionError;
+
+pub mod airfoil_section;
+pub mod dynamic_stall;
+
+include!(concat!(env!("OUT_DIR"), "/models.rs"));
+
+/// A new model instance for `guid`, or None if no model of this binary has it.
+pub fn create(guid: &str) -> Option<Box<dyn Model>> {
+    create_generated(guid)
+}
+
+/// The model identifiers and GUIDs this binary knows, for the message when none matches.
+pub fn known_guids() -> Vec<String> {
+    DESCRIPTIONS.iter().map(|d| format!("{} {}", d.model_identifier, d.guid)).collect()
+}
+
+impl From<AeroError> for ModelError {
+    fn from(e: AeroError) -> Self {
+        ModelError(e.0)
+    }
+}
+
+impl From<SectionError> for ModelError {
+    fn from(e: SectionError) -> Self {
+        ModelError(e.0)
+    }
+}

@@ -1,0 +1,218 @@
+"""Bit-identity of the packaged FMUs through refactors (issue 11).
+
+Every output and local Real of both FMUs, at every communication point of the paper's
+prescribed cases (Laxman & Venkatesan 2007, Section III.A: pitch oscillation about 15 deg
+at k = 0.1 for NACA 0012 and NACA 23010, pulsating flow, pitch + plunge + pulsating; the
+three models; rates as inputs and rates differentiated from samples; the table polar) and
+of the typical section (Eq. 24) under prescribed loads, is hashed (SHA-256 of the IEEE 754
+binary64 bytes). The reference hashes in tests/data/bit_identity.json were written by the
+FMUs built at commit b8bbc83, before the refactor of issue 11; this test asserts that the
+FMUs built now give the same bits.
+
+Truth: the FMUs as they were before the refactor (the project's rule that results stay
+bit-identical through refactors, docs/contract.md). The cases are driven through fmpy's
+FMU2Slave alone, with no project code, so that the harness cannot change with the code
+it checks.
+
+Regenerate (only when a change of numbers is intended, and say so in the commit):
+    .venv/bin/python tests/python/test_bit_identity.py --write
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import pathlib
+import shutil
+import sys
+import tempfile
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+REFERENCE = REPO / "tests" / "data" / "bit_identity.json"
+FMU_DIR = REPO / "target" / "fmu"
+STEP = 0.00314  # the paper's step, Section III.A
+DEG = math.pi / 180.0
+
+
+def _slave(fmu_path: pathlib.Path, tmp: pathlib.Path):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu_path))
+    unzip = extract(str(fmu_path), str(tmp / fmu_path.stem))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bit")
+    fmu.instantiate()
+    vr = {v.name: v for v in md.modelVariables}
+    watched = sorted(v.name for v in md.modelVariables
+                     if v.type == "Real" and v.causality in ("output", "local"))
+    return fmu, vr, watched
+
+
+def _set(fmu, vr, values: dict):
+    for name, value in values.items():
+        v = vr[name]
+        if v.type == "Real":
+            fmu.setReal([v.valueReference], [float(value)])
+        elif v.type in ("Integer", "Enumeration"):
+            fmu.setInteger([v.valueReference], [int(value)])
+        elif v.type == "Boolean":
+            fmu.setBoolean([v.valueReference], [bool(value)])
+        else:
+            fmu.setString([v.valueReference], [str(value)])
+
+
+def _run(fmu_path, tmp, params, inputs_at, n_steps):
+    """Steps the FMU n_steps times at STEP, inputs of each instant set before the step;
+    returns {variable: array over the n_steps + 1 instants}."""
+    fmu, vr, watched = _slave(fmu_path, tmp)
+    _set(fmu, vr, params)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    _set(fmu, vr, inputs_at(0.0))
+    fmu.exitInitializationMode()
+    refs = [vr[n].valueReference for n in watched]
+    rows = []
+    for i in range(n_steps + 1):
+        t = i * STEP
+        _set(fmu, vr, inputs_at(t))
+        rows.append(fmu.getReal(refs))
+        if i < n_steps:
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=STEP)
+    fmu.terminate()
+    fmu.freeInstance()
+    data = np.array(rows, dtype="<f8")
+    return {name: data[:, j] for j, name in enumerate(watched)}
+
+
+def _pitch(theta0, theta1, omega):
+    def at(t):
+        c, s = math.cos(omega * t), math.sin(omega * t)
+        return theta0 + theta1 * c, -theta1 * omega * s, -theta1 * omega**2 * c
+    return at
+
+
+def _dynamic_stall_cases():
+    v0, b = 99.0, 0.2
+    cases = {}
+    for airfoil, name in ((1, "naca0012"), (2, "naca23010")):
+        omega = 0.1 * v0 / b
+        pitch = _pitch(15 * DEG, 10 * DEG, omega)
+        for model, mname in ((1, "quasi_steady"), (2, "petot"), (3, "modified")):
+            def inputs(t, pitch=pitch):
+                th, thd, thdd = pitch(t)
+                return {"pitch": th, "pitch_rate": thd, "pitch_acceleration": thdd,
+                        "velocity": v0}
+            cases[f"pitch_k0.1_{name}_{mname}"] = (
+                {"model": model, "airfoil": airfoil, "rates": 1, "semichord": b}, inputs, 160)
+    # Pulsating flow (Figs. 5-7): V = V0 (1 + mu cos wt), k = 0.314 on the mean speed.
+    omega = 0.314 * v0 / b
+    mu = 0.2
+
+    def velocity(t):
+        return v0 * (1 + mu * math.cos(omega * t)), -v0 * mu * omega * math.sin(omega * t)
+
+    pitch = _pitch(10 * DEG, 5 * DEG, omega)
+    for model, mname in ((2, "petot"), (3, "modified")):
+        def pulsating(t, pitch=pitch):
+            th, thd, thdd = pitch(t)
+            v, vd = velocity(t)
+            return {"pitch": th, "pitch_rate": thd, "pitch_acceleration": thdd,
+                    "velocity": v, "velocity_rate": vd}
+
+        def combined(t, pitch=pitch):
+            inp = pulsating(t)
+            h1 = 0.05
+            inp.update({"plunge": h1 * math.sin(omega * t),
+                        "plunge_velocity": h1 * omega * math.cos(omega * t),
+                        "plunge_acceleration": -h1 * omega**2 * math.sin(omega * t)})
+            return inp
+        cases[f"pulsating_{mname}"] = ({"model": model, "rates": 1, "semichord": b}, pulsating, 200)
+        cases[f"pitch_plunge_pulsating_{mname}"] = (
+            {"model": model, "rates": 1, "semichord": b}, combined, 200)
+    # The default: rates differentiated from the samples.
+    pitch = _pitch(15 * DEG, 10 * DEG, 0.1 * v0 / b)
+    cases["pitch_k0.1_differentiate_modified"] = (
+        {"model": 3, "rates": 2, "semichord": b},
+        lambda t: {"pitch": pitch(t)[0], "velocity": v0}, 160)
+    # The table polar shipped in the FMU's resources.
+    cases["pitch_k0.1_table_modified"] = (
+        {"model": 3, "airfoil": 3, "rates": 1, "polar_file": "naca0012_M0.3.csv",
+         "polar_lift_slope": 2 * math.pi, "polar_zero_lift_angle": 0.0, "semichord": b},
+        lambda t: {"pitch": pitch(t)[0], "pitch_rate": pitch(t)[1],
+                   "pitch_acceleration": pitch(t)[2], "velocity": v0}, 160)
+    return cases
+
+
+def _section_cases():
+    omega = 0.314 * 99.0 / 0.2
+
+    def loads(t):
+        return {"lift": 2000.0 * math.sin(omega * t) + 500.0,
+                "moment": 150.0 * math.cos(1.7 * omega * t)}
+    return {
+        "section_forced": ({}, loads, 300),
+        "section_cg_offset": ({"cg_offset": 0.03, "twist_start": 0.01}, loads, 300),
+    }
+
+
+def _digest(series: dict) -> dict:
+    out = {}
+    for name, x in series.items():
+        out[name] = {"sha256": hashlib.sha256(np.ascontiguousarray(x, dtype="<f8").tobytes()).hexdigest(),
+                     "last": float(x[-1])}
+    return out
+
+
+def compute(tmp: pathlib.Path) -> dict:
+    result = {}
+    for fmu_name, cases in (("DynamicStall", _dynamic_stall_cases()),
+                            ("AirfoilSection", _section_cases())):
+        fmu_path = FMU_DIR / f"{fmu_name}.fmu"
+        for case, (params, inputs, n) in cases.items():
+            result[f"{fmu_name}/{case}"] = _digest(_run(fmu_path, tmp, params, inputs, n))
+    return result
+
+
+def test_packaged_fmus_are_bit_identical_to_the_reference(tmp_path):
+    reference = json.loads(REFERENCE.read_text())["cases"]
+    now = compute(tmp_path)
+    assert sorted(now) == sorted(reference)
+    moved = []
+    for case, series in reference.items():
+        for name, ref in series.items():
+            got = now[case].get(name)
+            if got is None or got["sha256"] != ref["sha256"]:
+                moved.append(f"{case} {name}: last {ref['last']!r} -> "
+                             f"{None if got is None else got['last']!r}")
+    assert not moved, "outputs changed bits:\n" + "\n".join(moved)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="Write tests/data/bit_identity.json from the FMUs in target/fmu/.")
+    parser.add_argument("--write", action="store_true", help="write the reference (default: compare)")
+    parser.add_argument("--commit", default="", help="the commit the FMUs were built from (recorded)")
+    args = parser.parse_args(argv)
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="bit_identity_"))
+    try:
+        now = compute(tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    if args.write:
+        REFERENCE.parent.mkdir(parents=True, exist_ok=True)
+        REFERENCE.write_text(json.dumps({"built_from_commit": args.commit, "cases": now},
+                                        indent=1, sort_keys=True) + "\n")
+        print(REFERENCE)
+        return 0
+    reference = json.loads(REFERENCE.read_text())["cases"]
+    bad = [c for c in reference if now.get(c) != reference[c]]
+    print("bit-identical" if not bad else "changed: " + ", ".join(bad))
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
