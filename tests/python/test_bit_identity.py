@@ -1,6 +1,6 @@
 """Bit-identity of the packaged FMUs through refactors (issue 11).
 
-Every output and local Real of both FMUs, at every communication point of the paper's
+Every output and local variable of both FMUs, at every communication point of the paper's
 prescribed cases (Laxman & Venkatesan 2007, Section III.A: pitch oscillation about 15 deg
 at k = 0.1 for NACA 0012 and NACA 23010, pulsating flow, pitch + plunge + pulsating; the
 three models; rates as inputs and rates differentiated from samples; the table polar) and
@@ -48,8 +48,7 @@ def _slave(fmu_path: pathlib.Path, tmp: pathlib.Path):
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bit")
     fmu.instantiate()
     vr = {v.name: v for v in md.modelVariables}
-    watched = sorted(v.name for v in md.modelVariables
-                     if v.type == "Real" and v.causality in ("output", "local"))
+    watched = sorted(v.name for v in md.modelVariables if v.causality in ("output", "local"))
     return fmu, vr, watched
 
 
@@ -68,25 +67,34 @@ def _set(fmu, vr, values: dict):
 
 def _run(fmu_path, tmp, params, inputs_at, n_steps):
     """Steps the FMU n_steps times at STEP, inputs of each instant set before the step;
-    returns {variable: array over the n_steps + 1 instants}."""
+    returns {variable: array over the n_steps + 1 instants} for every output and local
+    (Integer and Boolean values as binary64)."""
     fmu, vr, watched = _slave(fmu_path, tmp)
     _set(fmu, vr, params)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     _set(fmu, vr, inputs_at(0.0))
     fmu.exitInitializationMode()
-    refs = [vr[n].valueReference for n in watched]
+    reals = [vr[n].valueReference for n in watched if vr[n].type == "Real"]
+    integers = [vr[n].valueReference for n in watched if vr[n].type in ("Integer", "Enumeration")]
+    booleans = [vr[n].valueReference for n in watched if vr[n].type == "Boolean"]
+    order = ([n for n in watched if vr[n].type == "Real"]
+             + [n for n in watched if vr[n].type in ("Integer", "Enumeration")]
+             + [n for n in watched if vr[n].type == "Boolean"])
     rows = []
     for i in range(n_steps + 1):
         t = i * STEP
         _set(fmu, vr, inputs_at(t))
-        rows.append(fmu.getReal(refs))
+        row = list(fmu.getReal(reals)) if reals else []
+        row += [float(x) for x in fmu.getInteger(integers)] if integers else []
+        row += [float(x) for x in fmu.getBoolean(booleans)] if booleans else []
+        rows.append(row)
         if i < n_steps:
             fmu.doStep(currentCommunicationPoint=t, communicationStepSize=STEP)
     fmu.terminate()
     fmu.freeInstance()
     data = np.array(rows, dtype="<f8")
-    return {name: data[:, j] for j, name in enumerate(watched)}
+    return {name: data[:, j] for j, name in enumerate(order)}
 
 
 def _pitch(theta0, theta1, omega):
