@@ -18,6 +18,10 @@
 //! - [`aero`]: the aerodynamics, no FMI in sight; [`aero::polar`] reads table polars.
 //! - [`ode`]: RK4; [`state_codec`]: the byte form of FMU states.
 
+// `!(x > 0.0)` and `!(n <= limit)` are the deliberate form of a range check that also
+// refuses NaN; clippy's suggested `partial_cmp` would hide that.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod aero;
 pub mod aeroelastic;
 pub mod fmi2;

@@ -24,6 +24,27 @@ where
 /// negative real axis and 2.828 on the imaginary axis; we keep `|λ|h ≤ 2.0`.
 pub const RK4_STABLE_RADIUS: f64 = 2.0;
 
+
+/// One classical RK4 step of an autonomous-in-stage system, with the right-hand side
+/// already frozen at the step's start, midpoint and end (`f0`, `fm`, `f1`): the two
+/// midpoint stages share `fm`. Same result as [`rk4_step`] for
+/// `f(t, x) = {f0, fm, f1}(x)` at `t ∈ {t0, t0 + h/2, t0 + h}`.
+#[inline]
+pub fn rk4_step_frozen<const N: usize>(
+    f0: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
+    fm: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
+    f1: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
+    x: &SVector<f64, N>,
+    h: f64,
+) -> SVector<f64, N> {
+    let half = 0.5 * h;
+    let k1 = f0(x);
+    let k2 = fm(&(x + k1 * half));
+    let k3 = fm(&(x + k2 * half));
+    let k4 = f1(&(x + k3 * h));
+    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -47,24 +68,4 @@ mod tests {
         let order = (e1 / e2).log2();
         assert!((order - 4.0).abs() < 0.2, "observed order {order}");
     }
-}
-
-/// One classical RK4 step of an autonomous-in-stage system, with the right-hand side
-/// already frozen at the step's start, midpoint and end (`f0`, `fm`, `f1`): the two
-/// midpoint stages share `fm`. Same result as [`rk4_step`] for
-/// `f(t, x) = {f0, fm, f1}(x)` at `t ∈ {t0, t0 + h/2, t0 + h}`.
-#[inline]
-pub fn rk4_step_frozen<const N: usize>(
-    f0: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
-    fm: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
-    f1: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
-    x: &SVector<f64, N>,
-    h: f64,
-) -> SVector<f64, N> {
-    let half = 0.5 * h;
-    let k1 = f0(x);
-    let k2 = fm(&(x + k1 * half));
-    let k3 = fm(&(x + k2 * half));
-    let k4 = f1(&(x + k3 * h));
-    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
 }

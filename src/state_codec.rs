@@ -1,5 +1,10 @@
 //! The byte form of an FMU state: values only, little-endian, so that a state
 //! serialized in one process restores in another. Reading checks every length.
+//!
+//! A model lists its state fields once, in one `visit_state(&mut self, v)` that hands each
+//! field to a [`StateVisitor`]: the [`Writer`] copies the field out, the [`Reader`] copies
+//! it in. [`save_fields`] and [`restore_fields`] build a model's `save` and `restore` from
+//! it, so the two cannot disagree on the order or the type of a field.
 
 use crate::model::ModelError;
 
@@ -103,6 +108,118 @@ impl<'a> Reader<'a> {
             Err(ModelError(format!("serialized FMU state is corrupt: {} unexpected trailing bytes", self.remaining())))
         }
     }
+}
+
+/// One visit of a model's state fields, in a fixed order: writing (save) or reading
+/// (restore). Each method takes the field by `&mut`: a writer reads it and leaves it
+/// unchanged, a reader overwrites it with the next value of the byte form.
+pub trait StateVisitor {
+    /// true while restoring: the fields are being overwritten (derived data such as a
+    /// rebuilt polar is then recomputed after the visit).
+    fn reading(&self) -> bool;
+    fn f64(&mut self, x: &mut f64) -> Result<(), ModelError>;
+    fn f64s(&mut self, xs: &mut [f64]) -> Result<(), ModelError>;
+    fn u32(&mut self, x: &mut u32) -> Result<(), ModelError>;
+    fn i32(&mut self, x: &mut i32) -> Result<(), ModelError>;
+    fn bool(&mut self, x: &mut bool) -> Result<(), ModelError>;
+    fn string(&mut self, s: &mut String) -> Result<(), ModelError>;
+    /// Before a variable-length block of `n` bytes: a reader refuses a length the
+    /// remaining bytes cannot hold (so a corrupt count allocates nothing).
+    fn expect_bytes(&mut self, n: usize) -> Result<(), ModelError>;
+}
+
+impl StateVisitor for Writer {
+    fn reading(&self) -> bool {
+        false
+    }
+    fn f64(&mut self, x: &mut f64) -> Result<(), ModelError> {
+        Writer::f64(self, *x);
+        Ok(())
+    }
+    fn f64s(&mut self, xs: &mut [f64]) -> Result<(), ModelError> {
+        Writer::f64s(self, xs);
+        Ok(())
+    }
+    fn u32(&mut self, x: &mut u32) -> Result<(), ModelError> {
+        Writer::u32(self, *x);
+        Ok(())
+    }
+    fn i32(&mut self, x: &mut i32) -> Result<(), ModelError> {
+        Writer::i32(self, *x);
+        Ok(())
+    }
+    fn bool(&mut self, x: &mut bool) -> Result<(), ModelError> {
+        Writer::bool(self, *x);
+        Ok(())
+    }
+    fn string(&mut self, s: &mut String) -> Result<(), ModelError> {
+        Writer::str(self, s);
+        Ok(())
+    }
+    fn expect_bytes(&mut self, _n: usize) -> Result<(), ModelError> {
+        Ok(())
+    }
+}
+
+impl StateVisitor for Reader<'_> {
+    fn reading(&self) -> bool {
+        true
+    }
+    fn f64(&mut self, x: &mut f64) -> Result<(), ModelError> {
+        *x = Reader::f64(self)?;
+        Ok(())
+    }
+    fn f64s(&mut self, xs: &mut [f64]) -> Result<(), ModelError> {
+        Reader::f64s(self, xs)
+    }
+    fn u32(&mut self, x: &mut u32) -> Result<(), ModelError> {
+        *x = Reader::u32(self)?;
+        Ok(())
+    }
+    fn i32(&mut self, x: &mut i32) -> Result<(), ModelError> {
+        *x = Reader::i32(self)?;
+        Ok(())
+    }
+    fn bool(&mut self, x: &mut bool) -> Result<(), ModelError> {
+        *x = Reader::bool(self)?;
+        Ok(())
+    }
+    fn string(&mut self, s: &mut String) -> Result<(), ModelError> {
+        *s = Reader::string(self)?;
+        Ok(())
+    }
+    fn expect_bytes(&mut self, n: usize) -> Result<(), ModelError> {
+        if n > self.remaining() {
+            Err(truncated())
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// A model whose FMU state is the fields it hands to a [`StateVisitor`].
+pub trait StateFields: Clone {
+    /// Visits every state field once, in the order of the byte form. While writing the
+    /// model must come out unchanged; while reading it may refuse a value (the error
+    /// names it) and is then discarded by [`restore_fields`].
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> Result<(), ModelError>;
+}
+
+/// `Model::save` from the model's one field list.
+pub fn save_fields<M: StateFields>(model: &M, w: &mut Writer) {
+    // The writer never fails and leaves the fields as they are; the copy keeps `save`
+    // a `&self` operation.
+    let _ = model.clone().visit_state(w);
+}
+
+/// `Model::restore` from the model's one field list: the fields are read into `fresh`
+/// (a new instance), and `model` is replaced only when every field was read and no byte
+/// is left over, so on error it is unchanged.
+pub fn restore_fields<M: StateFields>(model: &mut M, mut fresh: M, r: &mut Reader<'_>) -> Result<(), ModelError> {
+    fresh.visit_state(r)?;
+    r.finish()?;
+    *model = fresh;
+    Ok(())
 }
 
 /// FNV-1a 64-bit, to detect corrupted blobs (not a cryptographic check).

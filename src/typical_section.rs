@@ -362,7 +362,8 @@ mod tests {
         let kh = p.plunge_stiffness_npm;
         let w = (kh / p.mass_kg).sqrt();
         let dt = 0.01;
-        let cases: [(LoadPolynomial, Box<dyn Fn(f64) -> f64>); 3] = [
+        type Exact = Box<dyn Fn(f64) -> f64>;
+        let cases: [(LoadPolynomial, Exact); 3] = [
             (
                 LoadPolynomial { value: Vector2::new(100.0, 0.0), ..Default::default() },
                 Box::new(move |t: f64| -(100.0 / kh) * (1.0 - (w * t).cos())),

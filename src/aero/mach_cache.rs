@@ -157,7 +157,7 @@ mod tests {
     }
 
     fn polar(scale: f64) -> Arc<Polar> {
-        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/resources/DynamicStall/naca0012_M0.3.csv"))
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/DynamicStall/resources/naca0012_M0.3.csv"))
             .expect("shipped polar");
         let p = Polar::parse(&text, "naca0012_M0.3.csv").expect("parses");
         let n = p.alpha_deg.len();

@@ -298,7 +298,7 @@ pub fn derive_linear_parts(a: &[f64], cl: &[f64], cd: &[f64], cm: &[f64]) -> Res
     for i in 0..n - 1 {
         if cl[i] == 0.0 || cl[i] * cl[i + 1] < 0.0 {
             let x0 = if cl[i] == 0.0 { a[i] } else { a[i] - cl[i] * (a[i + 1] - a[i]) / (cl[i + 1] - cl[i]) };
-            if crossing.map_or(true, |(c, _)| x0.abs() < c.abs()) {
+            if crossing.is_none_or(|(c, _)| x0.abs() < c.abs()) {
                 crossing = Some((x0, i));
             }
         }

@@ -605,7 +605,7 @@ fn deep_stall_needs_eigenvalue_bounded_substeps() {
         let blew_up = plain.iter().any(|c| !c.is_finite() || c.abs() > 1e6);
         assert!(blew_up, "{model:?}: plain RK4 at 0.00314 s was expected to diverge");
         let cl = drive(&cfg, &p, dt, dt, bounded, 2.0);
-        // All states start at zero (SPEC) while the airfoil starts at 35 deg: the fast
+        // All states start at zero (docs/contract.md, Conventions) while the airfoil starts at 35 deg: the fast
         // stall state Γ2 → −VΔCz (ΔCz ≈ 2.9) within ~2 ms while Γ1 needs ~1/(0.0965 V/b)
         // = 13 ms to build up, so CL dips to ≈ −3 in the first steps. That start transient
         // is the model's (it converges with the step, below); after it |CL| ≤ 2.

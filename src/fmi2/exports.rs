@@ -4,9 +4,19 @@
 //! instance, `catch_unwind` around its whole body (a panic must never unwind into
 //! the host), the state-mask check, and the conversion of C pointers into slices
 //! before one call into the safe [`Instance`].
+//!
+//! # Safety
+//!
+//! Every export that takes a pointer is an `unsafe extern "C" fn`: it trusts the host to
+//! keep the FMI 2.0 calling convention (§2.1), which is the one safety contract of this
+//! module. A component is NULL or a value fmi2Instantiate returned and fmi2FreeInstance
+//! has not freed, used by one thread at a time; an array argument with `n > 0` elements
+//! points to `n` valid elements (readable for inputs, writable for outputs); a string is
+//! NULL or NUL-terminated; an FMU state is NULL or one this instance handed out. NULL is
+//! always checked and refused with a message; the rest cannot be checked from here.
 
-#![allow(non_snake_case)]
-#![allow(clippy::missing_safety_doc)]
+#![allow(non_snake_case)] // the FMI 2.0 standard names the exported symbols (fmi2GetReal, ...)
+#![allow(clippy::missing_safety_doc)] // the safety contract is the module's, stated once above
 
 use super::instance::{mask, Instance, MachineState, SavedState};
 use super::logger::Logger;
@@ -34,7 +44,9 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 
 /// Runs `body` on the instance behind `c` if the state mask allows `function` now.
 /// A panic is caught, logged, and puts the instance in the Error state.
-fn guarded(
+/// # Safety
+/// `c` is NULL or a live component (the module's contract).
+unsafe fn guarded(
     c: fmi2Component,
     function: &str,
     allowed_states: u32,
@@ -70,7 +82,9 @@ fn guarded(
 }
 
 /// A slice from a C array; `n == 0` is an empty slice whatever the pointer.
-fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
+/// # Safety
+/// With `n > 0`, `p` is NULL or points to `n` valid elements that outlive `'a`.
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
     if n == 0 {
         Ok(&[])
     } else if p.is_null() {
@@ -81,7 +95,9 @@ fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
     }
 }
 
-fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
+/// # Safety
+/// As for [`slice`], and the elements are writable and not aliased.
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
     if n == 0 {
         Ok(&mut [])
     } else if p.is_null() {
@@ -92,7 +108,9 @@ fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], Stri
     }
 }
 
-fn c_str<'a>(p: fmi2String, what: &str) -> Result<&'a str, String> {
+/// # Safety
+/// `p` is NULL or a NUL-terminated string that outlives `'a`.
+unsafe fn c_str<'a>(p: fmi2String, what: &str) -> Result<&'a str, String> {
     if p.is_null() {
         return Err(format!("{what} is NULL"));
     }
@@ -100,7 +118,9 @@ fn c_str<'a>(p: fmi2String, what: &str) -> Result<&'a str, String> {
     unsafe { CStr::from_ptr(p) }.to_str().map_err(|_| format!("{what} is not valid UTF-8"))
 }
 
-fn out_ptr<'a, T>(p: *mut T, what: &str) -> Result<&'a mut T, String> {
+/// # Safety
+/// `p` is NULL or points to one writable, unaliased `T` that outlives `'a`.
+unsafe fn out_ptr<'a, T>(p: *mut T, what: &str) -> Result<&'a mut T, String> {
     if p.is_null() {
         Err(format!("{what} is NULL"))
     } else {
@@ -124,7 +144,7 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
 // ------------------------------------------------------------------ creation
 
 #[no_mangle]
-pub extern "C" fn fmi2Instantiate(
+pub unsafe extern "C" fn fmi2Instantiate(
     instance_name: fmi2String,
     fmu_type: c_int,
     fmu_guid: fmi2String,
@@ -203,7 +223,7 @@ pub extern "C" fn fmi2Instantiate(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     if c.is_null() {
         return;
     }
@@ -214,7 +234,7 @@ pub extern "C" fn fmi2FreeInstance(c: fmi2Component) {
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetDebugLogging(
+pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: fmi2Component,
     logging_on: fmi2Boolean,
     n_categories: usize,
@@ -230,7 +250,7 @@ pub extern "C" fn fmi2SetDebugLogging(
 // ------------------------------------------------------------------ initialization
 
 #[no_mangle]
-pub extern "C" fn fmi2SetupExperiment(
+pub unsafe extern "C" fn fmi2SetupExperiment(
     c: fmi2Component,
     _tolerance_defined: fmi2Boolean,
     _tolerance: fmi2Real,
@@ -244,29 +264,29 @@ pub extern "C" fn fmi2SetupExperiment(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
     guarded(c, "fmi2EnterInitializationMode", mask::ENTER_INITIALIZATION_MODE, |inst| inst.enter_initialization_mode())
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     guarded(c, "fmi2ExitInitializationMode", mask::EXIT_INITIALIZATION_MODE, |inst| inst.exit_initialization_mode())
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
     guarded(c, "fmi2Terminate", mask::TERMINATE, |inst| inst.terminate())
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     guarded(c, "fmi2Reset", mask::RESET, |inst| inst.reset())
 }
 
 // ------------------------------------------------------------------ getters and setters
 
 #[no_mangle]
-pub extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, nvr: usize, value: *mut fmi2Real) -> fmi2Status {
     guarded(c, "fmi2GetReal", mask::GET, |inst| {
         let (vr, value) = (slice(vr, nvr, "vr")?, slice_mut(value, nvr, "value")?);
         inst.get_real(vr, value)
@@ -274,7 +294,7 @@ pub extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, n
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetInteger(
+pub unsafe extern "C" fn fmi2GetInteger(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -287,7 +307,7 @@ pub extern "C" fn fmi2GetInteger(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetBoolean(
+pub unsafe extern "C" fn fmi2GetBoolean(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -305,7 +325,7 @@ pub extern "C" fn fmi2GetBoolean(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetString(
+pub unsafe extern "C" fn fmi2GetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -322,7 +342,7 @@ pub extern "C" fn fmi2GetString(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetReal(
+pub unsafe extern "C" fn fmi2SetReal(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -335,7 +355,7 @@ pub extern "C" fn fmi2SetReal(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetInteger(
+pub unsafe extern "C" fn fmi2SetInteger(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -348,7 +368,7 @@ pub extern "C" fn fmi2SetInteger(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetBoolean(
+pub unsafe extern "C" fn fmi2SetBoolean(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -362,7 +382,7 @@ pub extern "C" fn fmi2SetBoolean(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetString(
+pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -402,7 +422,7 @@ fn store_state(inst: &mut Instance, slot: &mut fmi2FMUstate, saved: SavedState) 
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     guarded(c, "fmi2GetFMUstate", mask::FMU_STATE, |inst| {
         let slot = out_ptr(state, "FMUstate")?;
         let saved = inst.save();
@@ -412,7 +432,7 @@ pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) ->
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     guarded(c, "fmi2SetFMUstate", mask::FMU_STATE, |inst| {
         if state.is_null() {
             return Err("FMUstate is NULL".into());
@@ -426,7 +446,7 @@ pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     guarded(c, "fmi2FreeFMUstate", mask::FMU_STATE, |inst| {
         if state.is_null() {
             return Ok(fmi2OK);
@@ -445,7 +465,7 @@ pub extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
     guarded(c, "fmi2SerializedFMUstateSize", mask::FMU_STATE, |inst| {
         let p = owned_state(inst, state)?;
         let out = out_ptr(size, "size")?;
@@ -456,7 +476,7 @@ pub extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUsta
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SerializeFMUstate(
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: fmi2Component,
     state: fmi2FMUstate,
     serialized: *mut fmi2Byte,
@@ -476,7 +496,7 @@ pub extern "C" fn fmi2SerializeFMUstate(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2DeSerializeFMUstate(
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
     serialized: *const fmi2Byte,
     size: usize,
@@ -492,7 +512,7 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetDirectionalDerivative(
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
     _v_unknown_ref: *const fmi2ValueReference,
     _n_unknown: usize,
@@ -509,7 +529,7 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
 // ------------------------------------------------------------------ Co-Simulation
 
 #[no_mangle]
-pub extern "C" fn fmi2SetRealInputDerivatives(
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -523,7 +543,7 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetRealOutputDerivatives(
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: fmi2Component,
     _vr: *const fmi2ValueReference,
     _nvr: usize,
@@ -536,7 +556,7 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2DoStep(
+pub unsafe extern "C" fn fmi2DoStep(
     c: fmi2Component,
     current_communication_point: fmi2Real,
     communication_step_size: fmi2Real,
@@ -546,12 +566,12 @@ pub extern "C" fn fmi2DoStep(
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     guarded(c, "fmi2CancelStep", mask::CANCEL_STEP, |_| Ok(fmi2OK))
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetStatus(c: fmi2Component, kind: c_int, value: *mut fmi2Status) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, kind: c_int, value: *mut fmi2Status) -> fmi2Status {
     guarded(c, "fmi2GetStatus", mask::GET_STATUS, |_| {
         let out = out_ptr(value, "value")?;
         match kind {
@@ -566,7 +586,7 @@ pub extern "C" fn fmi2GetStatus(c: fmi2Component, kind: c_int, value: *mut fmi2S
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, value: *mut fmi2Real) -> fmi2Status {
     guarded(c, "fmi2GetRealStatus", mask::GET_STATUS, |inst| {
         let out = out_ptr(value, "value")?;
         match kind {
@@ -580,14 +600,14 @@ pub extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, value: *mut f
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, kind: c_int, _value: *mut fmi2Integer) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, kind: c_int, _value: *mut fmi2Integer) -> fmi2Status {
     guarded(c, "fmi2GetIntegerStatus", mask::GET_STATUS, |_| {
         Err(format!("status kind {kind}: FMI 2.0 defines no Integer status"))
     })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, value: *mut fmi2Boolean) -> fmi2Status {
     guarded(c, "fmi2GetBooleanStatus", mask::GET_STATUS, |_| {
         let out = out_ptr(value, "value")?;
         match kind {
@@ -602,7 +622,7 @@ pub extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, value: *mu
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetStringStatus(c: fmi2Component, kind: c_int, _value: *mut fmi2String) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, kind: c_int, _value: *mut fmi2String) -> fmi2Status {
     guarded(c, "fmi2GetStringStatus", mask::GET_STATUS, |_| {
         Err(format!("status kind {kind}: fmi2PendingStatus is only defined while a step is pending, which never happens"))
     })

@@ -3,10 +3,10 @@
 //! table to the section's data, holds the loads and their host derivatives, and steps the
 //! exact propagator in substeps of at most `max_step`.
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::Vector2;
 
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Start};
-use crate::state_codec::{Reader, Writer};
+use crate::state_codec::{restore_fields, save_fields, Reader, StateFields, StateVisitor, Writer};
 use crate::typical_section::{state, LoadPolynomial, Propagator, SectionParameters, SectionState};
 use crate::variables::airfoil_section::{idx, DESCRIPTION};
 
@@ -135,6 +135,36 @@ impl AirfoilSection {
             )));
         }
         Ok(n as usize)
+    }
+}
+
+impl StateFields for AirfoilSection {
+    /// The FMU state: the Real parameters in table order, the start state, the loads and
+    /// their host derivatives, the state, the substep count of the last step.
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> ModelResult<()> {
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(x) = real_parameter(&mut self.params, &mut self.max_step_s, i) {
+                v.f64(x)?;
+            }
+        }
+        v.f64s(self.start.as_mut_slice())?;
+        v.f64s(self.loads.as_mut_slice())?;
+        for d in self.load_derivatives.iter_mut() {
+            v.f64s(d.as_mut_slice())?;
+        }
+        v.f64s(self.x.as_mut_slice())?;
+        v.i32(&mut self.substeps_last_step)?;
+        let finite = [self.params.mass_kg, self.params.inertia_kgm2, self.max_step_s]
+            .iter()
+            .chain(self.start.iter())
+            .chain(self.loads.iter())
+            .chain(self.x.iter())
+            .chain(self.load_derivatives.iter().flat_map(|d| d.iter()))
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(ModelError("serialized FMU state is corrupt: a value is not finite".into()));
+        }
+        Ok(())
     }
 }
 
@@ -272,61 +302,37 @@ impl Model for AirfoilSection {
     }
 
     fn save(&self, w: &mut Writer) {
-        let mut params = self.params;
-        let mut max_step = self.max_step_s;
-        for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = real_parameter(&mut params, &mut max_step, i) {
-                w.f64(*x);
-            }
-        }
-        w.f64s(self.start.as_slice());
-        w.f64s(self.loads.as_slice());
-        for d in &self.load_derivatives {
-            w.f64s(d.as_slice());
-        }
-        w.f64s(self.x.as_slice());
-        w.i32(self.substeps_last_step);
+        save_fields(self, w);
     }
 
     fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
-        let mut next = Self::new();
-        for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = real_parameter(&mut next.params, &mut next.max_step_s, i) {
-                *x = r.f64()?;
-            }
-        }
-        let mut v4 = [0.0; 4];
-        let mut v2 = [0.0; 2];
-        r.f64s(&mut v4)?;
-        next.start = SVector::from(v4);
-        r.f64s(&mut v2)?;
-        next.loads = Vector2::from(v2);
-        for d in next.load_derivatives.iter_mut() {
-            r.f64s(&mut v2)?;
-            *d = Vector2::from(v2);
-        }
-        r.f64s(&mut v4)?;
-        next.x = SVector::from(v4);
-        next.substeps_last_step = r.i32()?;
-        r.finish()?;
-        let finite = [next.params.mass_kg, next.params.inertia_kgm2, next.max_step_s]
-            .iter()
-            .chain(next.start.iter())
-            .chain(next.loads.iter())
-            .chain(next.x.iter())
-            .chain(next.load_derivatives.iter().flat_map(|d| d.iter()))
-            .all(|v| v.is_finite());
-        if !finite {
-            return Err(ModelError("serialized FMU state is corrupt: a value is not finite".into()));
-        }
-        *self = next;
-        Ok(())
+        restore_fields(self, Self::new(), r)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Truth: one source for defaults (docs/contract.md, Variables) — the safe API's
+    /// `SectionParameters::default()` (the paper's section, Section III.B) and the model
+    /// description's start values are the same numbers, bit for bit.
+    #[test]
+    fn section_defaults_equal_the_model_description_start_values() {
+        let mut params = SectionParameters::default();
+        let mut max_step = f64::NAN;
+        let mut compared = 0;
+        for (i, v) in DESCRIPTION.variables.iter().enumerate() {
+            if i == idx::MAX_STEP {
+                continue; // the FMU's own parameter, not structural data
+            }
+            if let Some(x) = real_parameter(&mut params, &mut max_step, i) {
+                assert_eq!(Start::Real(*x), v.start, "{}: SectionParameters::default() differs from the start value", v.name);
+                compared += 1;
+            }
+        }
+        assert_eq!(compared, 8); // mass, inertia, two stiffnesses, two dampings, semichord, cg_offset
+    }
 
     /// Truth: a state saved and restored continues bit for bit; the step is all or nothing.
     #[test]

@@ -8,7 +8,7 @@ use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
 use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
 use crate::aero::polar::Polar;
-use crate::state_codec::{Reader, Writer};
+use crate::state_codec::{restore_fields, save_fields, Reader, StateFields, StateVisitor, Writer};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use crate::variables::dynamic_stall::{idx, DESCRIPTION};
@@ -394,6 +394,124 @@ impl DynamicStall {
         worst
     }
 
+    /// The motion at the start, middle and end of a step of `h` from the step's
+    /// polynomials, checked (finite, M < 1 at both ends; the speed > 0 all along).
+    fn check_step_motion(&self, sm: &StepMotion, h: f64) -> ModelResult<[Motion; 3]> {
+        let (m0, mm, m1) = (sm.at(0.0), sm.at(0.5 * h), sm.at(h));
+        for m in [&m0, &m1] {
+            self.config.check_motion(m)?;
+        }
+        let (s_low, v_low) = Self::lowest_velocity(sm, h);
+        if !(v_low > 0.0) {
+            return Err(ModelError(format!(
+                "velocity = {v_low} m/s at {s_low} s into the step (velocity = {} m/s, velocity_rate = {} m/s2 at its start): \
+                 the oncoming flow speed must stay > 0",
+                sm.velocity.value, sm.velocity.rate
+            )));
+        }
+        Ok([m0, mm, m1])
+    }
+
+    /// The number of substeps of a step of `h`: bounded by `max_step` and by RK4's
+    /// stability on the fastest eigenvalue at the step's start, middle and end.
+    fn plan_substeps(params: &SlaveParameters, h: f64, stages: &[AeroInstant<'_>; 3]) -> ModelResult<usize> {
+        let rate = stages[0]
+            .fastest_rate_squared_per_s2()
+            .max(stages[1].fastest_rate_squared_per_s2())
+            .max(stages[2].fastest_rate_squared_per_s2())
+            .sqrt();
+        Self::substeps(params, h, rate)
+    }
+
+    /// The states at the end of the step: `n` equal RK4 substeps from `x`.
+    fn integrate<'c>(
+        config: &'c AeroConfig,
+        cache: &mut MachCache,
+        sm: &StepMotion,
+        x: &AeroState,
+        stages: &[AeroInstant<'c>; 3],
+        n: usize,
+        h: f64,
+    ) -> AeroState {
+        let [i0, im, i1] = stages;
+        if n == 1 && config.stall_crossing_fraction(&sm.at(0.0), &sm.at(h)).is_none() {
+            // The common case: one substep per communication step, its stages already built.
+            rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, h)
+        } else {
+            // Each substep starts from the model at the previous one's end.
+            let dt = h / n as f64;
+            let (mut x, mut start) = (*x, *i0);
+            for k in 0..n {
+                (x, start) = Self::substep(config, cache, sm, &x, start, k as f64 * dt, dt);
+            }
+            x
+        }
+    }
+
+    /// The loads at the step's end from the new states; refuses non-finite states or loads
+    /// (the instance has not changed yet, so it keeps its state at `t`).
+    fn check_result(x: &AeroState, end: &AeroInstant<'_>, cache: &mut MachCache, t: f64) -> ModelResult<Loads> {
+        if let Some(bad) = (0..N_STATES).find(|&k| !x[k].is_finite()) {
+            return Err(ModelError(format!(
+                "aerodynamic state {bad} became {} during the step; the instance keeps its state at t = {t} s",
+                x[bad]
+            )));
+        }
+        let loads = end.loads_cached(x, cache);
+        if !(loads.cl.is_finite() && loads.cm.is_finite() && loads.cd.is_finite()) {
+            return Err(ModelError(format!(
+                "the loads became non-finite (CL = {}, CM = {}, CD = {}); the instance keeps its state at t = {t} s",
+                loads.cl, loads.cm, loads.cd
+            )));
+        }
+        Ok(loads)
+    }
+
+    /// Makes a checked step the instance's: states, the sample history, the rates the
+    /// next step differences against, the motion and loads at the step's end, the time.
+    #[allow(clippy::too_many_arguments)] // the step's results, each named where it is committed
+    fn commit(&mut self, t: f64, h: f64, sm: &StepMotion, x: AeroState, loads: Loads, n: usize, end: Motion) {
+        self.states = x;
+        if self.rates == RatesMode::Differentiate {
+            let values = [sm.pitch.value, sm.plunge.value, sm.velocity.value];
+            for (hist, v) in self.history.iter_mut().zip(values) {
+                hist.push(t, v);
+            }
+        }
+        let (value, order) = self.exact_top_derivatives(sm);
+        self.previous_rates = PreviousRates { t, value, order };
+        self.host_derivatives = HostDerivatives::default();
+        self.current = CurrentMotion::EndOfStep(end);
+        self.loads = Some(loads);
+        self.substeps_last_step = n as i32;
+        self.time_now = t + h;
+    }
+
+    /// The first time the effective angle leaves the range where the airfoil data are
+    /// credible, a warning that says so (once per instance).
+    fn warn_once_outside_data(&mut self, t_end: f64, loads: &Loads, log: &mut dyn Log) {
+        if !loads.outside_credible_range || self.warned_outside_data {
+            return;
+        }
+        self.warned_outside_data = true;
+        let alpha_deg = loads.alpha_eff_rad.to_degrees();
+        let message = match self.config.polar.as_deref() {
+            Some(p) => format!(
+                "alpha_eff = {alpha_deg:.6} deg at t = {t_end} s is outside the angles of polar_file {} \
+                 ({} to {} deg): the table is clamped to its end values (warned once)",
+                p.file,
+                p.alpha_deg[0],
+                p.alpha_deg[p.alpha_deg.len() - 1]
+            ),
+            None => format!(
+                "alpha_eff = {alpha_deg:.2} deg at t = {t_end} s is outside the range where the {:?} data are \
+                 credible (attached flow); results there are extrapolated (warned once)",
+                self.config.airfoil
+            ),
+        };
+        log.log(Severity::Warning, &message);
+    }
+
     /// Number of equal substeps for a step of `h` seconds, given the fastest
     /// aerodynamic rate over the step (1/s).
     fn substeps(params: &SlaveParameters, h: f64, rate: f64) -> ModelResult<usize> {
@@ -441,6 +559,110 @@ impl DynamicStall {
                 one(&y, crossing, sc, s0 + dt)
             }
         }
+    }
+}
+
+/// An enumeration code read from an FMU state: refused unless the variable has that item.
+fn checked_code(i: usize, code: i32) -> ModelResult<i32> {
+    let v = &DESCRIPTION.variables[i];
+    match v.item_name(code) {
+        Some(_) => Ok(code),
+        None => Err(ModelError(format!("serialized FMU state is corrupt: {} = {code}", v.name))),
+    }
+}
+
+impl StateFields for DynamicStall {
+    /// The FMU state, each field once: the configuration (model, airfoil, Mach source,
+    /// the Real parameters in table order, rates, polar_file), the inputs in table order,
+    /// the host's input derivatives, the rate history, the aerodynamic states, the motion
+    /// at the end of the last step, the step's bookkeeping, and the polar's rows (values
+    /// only, so that a fresh instance restores it without the file).
+    fn visit_state(&mut self, v: &mut dyn StateVisitor) -> ModelResult<()> {
+        let mut model = model_code(self.config.model);
+        v.i32(&mut model)?;
+        self.config.model = model_kind(checked_code(idx::MODEL, model)?);
+        let mut airfoil = airfoil_code(self.config.airfoil);
+        v.i32(&mut airfoil)?;
+        self.config.airfoil = airfoil_kind(checked_code(idx::AIRFOIL, airfoil)?);
+        v.bool(&mut self.config.mach_from_velocity)?;
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(x) = real_parameter(&mut self.config, &mut self.params, i) {
+                v.f64(x)?;
+            }
+        }
+        let mut rates_inputs = self.rates == RatesMode::Inputs;
+        v.bool(&mut rates_inputs)?;
+        self.rates = if rates_inputs { RatesMode::Inputs } else { RatesMode::Differentiate };
+        v.string(&mut self.polar_file)?;
+        for i in 0..DESCRIPTION.variables.len() {
+            if let Some(x) = input(&mut self.inputs, i) {
+                v.f64(x)?;
+            }
+        }
+        let hd = &mut self.host_derivatives;
+        for (values, set) in hd.value.iter_mut().zip(hd.set.iter_mut()) {
+            for (x, is_set) in values.iter_mut().zip(set.iter_mut()) {
+                v.f64(x)?;
+                v.bool(is_set)?;
+            }
+        }
+        let pr = &mut self.previous_rates;
+        v.f64(&mut pr.t)?;
+        v.f64s(&mut pr.value)?;
+        for o in pr.order.iter_mut() {
+            v.u32(o)?;
+            *o = (*o).min(2);
+        }
+        for hist in self.history.iter_mut() {
+            v.f64s(&mut hist.t)?;
+            v.f64s(&mut hist.x)?;
+            let mut len = hist.len as u32;
+            v.u32(&mut len)?;
+            hist.len = (len as usize).min(crate::kinematics::HISTORY);
+        }
+        v.f64s(self.states.as_mut_slice())?;
+        let mut end_of_step = matches!(self.current, CurrentMotion::EndOfStep(_));
+        v.bool(&mut end_of_step)?;
+        self.current = if end_of_step {
+            let mut m = match self.current {
+                CurrentMotion::EndOfStep(m) => m.to_array(),
+                CurrentMotion::FromInputs => [0.0; 8],
+            };
+            v.f64s(&mut m)?;
+            CurrentMotion::EndOfStep(Motion::from_array(m))
+        } else {
+            CurrentMotion::FromInputs
+        };
+        v.i32(&mut self.substeps_last_step)?;
+        v.bool(&mut self.warned_outside_data)?;
+        v.f64(&mut self.time_now)?;
+        let mut has_polar = self.config.polar.is_some();
+        v.bool(&mut has_polar)?;
+        if has_polar {
+            let (mut file, mut columns) = match self.config.polar.as_deref() {
+                Some(p) => (p.file.clone(), [p.alpha_deg.clone(), p.cl.clone(), p.cd.clone(), p.cm.clone()]),
+                None => (String::new(), Default::default()),
+            };
+            v.string(&mut file)?;
+            let mut rows = columns[0].len() as u32;
+            v.u32(&mut rows)?;
+            let rows = rows as usize;
+            v.expect_bytes(rows.saturating_mul(32))?;
+            for column in columns.iter_mut() {
+                column.resize(rows, 0.0);
+                v.f64s(column)?;
+            }
+            if v.reading() {
+                let [a, cl, cd, cm] = columns;
+                let polar = Polar::from_rows(&file, a, cl, cd, cm)
+                    .map_err(|e| ModelError(format!("serialized FMU state is corrupt: {e}")))?;
+                self.config.polar = Some(Arc::new(self.params.apply_lift_line(polar)));
+            }
+        }
+        if v.reading() {
+            self.loads = None;
+        }
+        Ok(())
     }
 }
 
@@ -622,92 +844,17 @@ impl Model for DynamicStall {
     }
 
     fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<()> {
+        // Decide, integrate and check on copies; the instance changes only in `commit`.
         let sm = self.step_motion(t);
-        let (m0, mm, m1) = (sm.at(0.0), sm.at(0.5 * h), sm.at(h));
-        for m in [&m0, &m1] {
-            self.config.check_motion(m)?;
-        }
-        let (s_low, v_low) = Self::lowest_velocity(&sm, h);
-        if !(v_low > 0.0) {
-            return Err(ModelError(format!(
-                "velocity = {v_low} m/s at {s_low} s into the step (velocity = {} m/s, velocity_rate = {} m/s2 at its start): \
-                 the oncoming flow speed must stay > 0",
-                sm.velocity.value, sm.velocity.rate
-            )));
-        }
+        let [m0, mm, m1] = self.check_step_motion(&sm, h)?;
         let config = &self.config;
         let cache = &mut self.mach_cache;
-        let i0 = config.at_motion_cached(&m0, cache);
-        let im = config.at_motion_cached(&mm, cache);
-        let i1 = config.at_motion_cached(&m1, cache);
-        let rate = i0
-            .fastest_rate_squared_per_s2()
-            .max(im.fastest_rate_squared_per_s2())
-            .max(i1.fastest_rate_squared_per_s2())
-            .sqrt();
-        let n = Self::substeps(&self.params, h, rate)?;
-        let x = if n == 1 && config.stall_crossing_fraction(&m0, &m1).is_none() {
-            // The common case: one substep per communication step, its stages already built.
-            rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), &self.states, h)
-        } else {
-            // Each substep starts from the model at the previous one's end.
-            let dt = h / n as f64;
-            let (mut x, mut start) = (self.states, i0);
-            for k in 0..n {
-                (x, start) = Self::substep(config, cache, &sm, &x, start, k as f64 * dt, dt);
-            }
-            x
-        };
-        if let Some(bad) = (0..N_STATES).find(|&k| !x[k].is_finite()) {
-            return Err(ModelError(format!(
-                "aerodynamic state {bad} became {} during the step; the instance keeps its state at t = {t} s",
-                x[bad]
-            )));
-        }
-        let end = m1;
-        let loads = i1.loads_cached(&x, cache);
-        if !(loads.cl.is_finite() && loads.cm.is_finite() && loads.cd.is_finite()) {
-            return Err(ModelError(format!(
-                "the loads became non-finite (CL = {}, CM = {}, CD = {}); the instance keeps its state at t = {t} s",
-                loads.cl, loads.cm, loads.cd
-            )));
-        }
-        // Commit.
-        self.states = x;
-        if self.rates == RatesMode::Differentiate {
-            let values = [sm.pitch.value, sm.plunge.value, sm.velocity.value];
-            for (hist, v) in self.history.iter_mut().zip(values) {
-                hist.push(t, v);
-            }
-        }
-        let (value, order) = self.exact_top_derivatives(&sm);
-        self.previous_rates = PreviousRates { t, value, order };
-        self.host_derivatives = HostDerivatives::default();
-        self.current = CurrentMotion::EndOfStep(end);
-        self.loads = Some(loads);
-        self.substeps_last_step = n as i32;
-        self.time_now = t + h;
-        if loads.outside_credible_range && !self.warned_outside_data {
-            self.warned_outside_data = true;
-            let alpha_deg = loads.alpha_eff_rad.to_degrees();
-            let message = match self.config.polar.as_deref() {
-                Some(p) => format!(
-                    "alpha_eff = {alpha_deg:.6} deg at t = {} s is outside the angles of polar_file {} \
-                     ({} to {} deg): the table is clamped to its end values (warned once)",
-                    t + h,
-                    p.file,
-                    p.alpha_deg[0],
-                    p.alpha_deg[p.alpha_deg.len() - 1]
-                ),
-                None => format!(
-                    "alpha_eff = {alpha_deg:.2} deg at t = {} s is outside the range where the {:?} data are \
-                     credible (attached flow); results there are extrapolated (warned once)",
-                    t + h,
-                    self.config.airfoil
-                ),
-            };
-            log.log(Severity::Warning, &message);
-        }
+        let stages = [config.at_motion_cached(&m0, cache), config.at_motion_cached(&mm, cache), config.at_motion_cached(&m1, cache)];
+        let n = Self::plan_substeps(&self.params, h, &stages)?;
+        let x = Self::integrate(config, cache, &sm, &self.states, &stages, n, h);
+        let loads = Self::check_result(&x, &stages[2], cache, t)?;
+        self.commit(t, h, &sm, x, loads, n, m1);
+        self.warn_once_outside_data(t + h, &loads, log);
         Ok(())
     }
 
@@ -716,143 +863,148 @@ impl Model for DynamicStall {
     }
 
     fn save(&self, w: &mut Writer) {
-        let c = &self.config;
-        w.i32(model_code(c.model));
-        w.i32(airfoil_code(c.airfoil));
-        w.bool(c.mach_from_velocity);
-        let mut config = self.config.clone();
-        let mut params = self.params;
-        for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = real_parameter(&mut config, &mut params, i) {
-                w.f64(*x);
-            }
-        }
-        w.bool(self.rates == RatesMode::Inputs);
-        w.str(&self.polar_file);
-        let mut inputs = self.inputs;
-        for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = input(&mut inputs, i) {
-                w.f64(*x);
-            }
-        }
-        for k in 0..3 {
-            for o in 0..2 {
-                w.f64(self.host_derivatives.value[k][o]);
-                w.bool(self.host_derivatives.set[k][o]);
-            }
-        }
-        w.f64(self.previous_rates.t);
-        w.f64s(&self.previous_rates.value);
-        for o in self.previous_rates.order {
-            w.u32(o);
-        }
-        for hist in &self.history {
-            w.f64s(&hist.t);
-            w.f64s(&hist.x);
-            w.u32(hist.len as u32);
-        }
-        w.f64s(self.states.as_slice());
-        match self.current {
-            CurrentMotion::FromInputs => w.bool(false),
-            CurrentMotion::EndOfStep(m) => {
-                w.bool(true);
-                w.f64s(&m.to_array());
-            }
-        }
-        w.i32(self.substeps_last_step);
-        w.bool(self.warned_outside_data);
-        w.f64(self.time_now);
-        // The polar's rows (values only): a fresh instance restores it without the file.
-        match self.config.polar.as_deref() {
-            None => w.bool(false),
-            Some(p) => {
-                w.bool(true);
-                w.str(&p.file);
-                w.u32(p.alpha_deg.len() as u32);
-                for column in [&p.alpha_deg, &p.cl, &p.cd, &p.cm] {
-                    w.f64s(column);
-                }
-            }
-        }
+        save_fields(self, w);
     }
 
     fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
-        let mut next = Self::new();
-        let model = r.i32()?;
-        let airfoil = r.i32()?;
-        let check = |name: &str, v: i32| {
-            if DESCRIPTION.variables[crate::variables::dynamic_stall::idx::MODEL].item_name(v).is_none() && name == "model"
-                || DESCRIPTION.variables[idx::AIRFOIL].item_name(v).is_none() && name == "airfoil"
-            {
-                Err(ModelError(format!("serialized FMU state is corrupt: {name} = {v}")))
-            } else {
-                Ok(())
+        restore_fields(self, Self::new(), r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{NoLog, Start};
+
+    /// Collects what the model logs.
+    #[derive(Default)]
+    struct Collect(Vec<(Severity, String)>);
+    impl Log for Collect {
+        fn log(&mut self, severity: Severity, message: &str) {
+            self.0.push((severity, message.to_owned()));
+        }
+    }
+
+    fn initialized(set: impl FnOnce(&mut DynamicStall)) -> DynamicStall {
+        let mut m = DynamicStall::new();
+        set(&mut m);
+        m.enter_initialization(0.0, &Environment::default(), &mut NoLog).unwrap();
+        m.exit_initialization(&mut NoLog).unwrap();
+        m
+    }
+
+    /// Truth: one source for defaults (docs/contract.md, Variables) — the safe API's
+    /// `AeroConfig::default()` (the paper's Section III.A values) and the model
+    /// description's start values are the same numbers, bit for bit.
+    #[test]
+    fn aero_defaults_equal_the_model_description_start_values() {
+        let mut config = AeroConfig::default();
+        let mut params = SlaveParameters::default();
+        let mut compared = 0;
+        for (i, v) in DESCRIPTION.variables.iter().enumerate() {
+            if matches!(i, idx::MAX_STEP | idx::POLAR_LIFT_SLOPE | idx::POLAR_ZERO_LIFT_ANGLE) {
+                continue; // the FMU's own parameters, not in AeroConfig
             }
+            if let Some(x) = real_parameter(&mut config, &mut params, i) {
+                assert_eq!(Start::Real(*x), v.start, "{}: AeroConfig::default() differs from the start value", v.name);
+                compared += 1;
+            }
+        }
+        // semichord, span, air_density, speed_of_sound, mach_number, 19 ONERA and 5 C(k) coefficients.
+        assert_eq!(compared, 29);
+        let start_int = |i: usize| match DESCRIPTION.variables[i].start {
+            Start::Integer(x) => x,
+            s => panic!("{s:?}"),
         };
-        check("model", model)?;
-        check("airfoil", airfoil)?;
-        next.config.model = model_kind(model);
-        next.config.airfoil = airfoil_kind(airfoil);
-        next.config.mach_from_velocity = r.bool()?;
-        for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = real_parameter(&mut next.config, &mut next.params, i) {
-                *x = r.f64()?;
-            }
+        assert_eq!(model_code(config.model), start_int(idx::MODEL));
+        assert_eq!(airfoil_code(config.airfoil), start_int(idx::AIRFOIL));
+        assert_eq!(Start::Boolean(config.mach_from_velocity), DESCRIPTION.variables[idx::MACH_FROM_VELOCITY].start);
+    }
+
+    /// Truth: RK4's stability bound |λ|h ≤ RK4_STABLE_RADIUS and max_step both bound the
+    /// substep: a step of h = 0.01 s at max_step = 0.00314 s takes ceil(0.01/0.00314) = 4.
+    #[test]
+    fn plan_substeps_respects_max_step_and_the_stability_bound() {
+        let params = SlaveParameters { max_step_s: 0.00314, ..Default::default() };
+        assert_eq!(DynamicStall::substeps(&params, 0.01, 0.0).unwrap(), 4);
+        // A rate of 2000 1/s allows h ≤ 2/2000 = 1 ms: 10 substeps for 0.01 s.
+        assert_eq!(DynamicStall::substeps(&params, 0.01, 2000.0).unwrap(), 10);
+        let e = DynamicStall::substeps(&params, 1.0e4, 0.0).unwrap_err();
+        assert!(e.0.contains("communicationStepSize = 10000 s"), "{e}");
+    }
+
+    /// Truth: docs/contract.md (Errors and logging) — a velocity that reaches zero inside
+    /// the step is refused with the value named, and the instance keeps its state.
+    #[test]
+    fn a_step_whose_speed_reaches_zero_is_refused_and_changes_nothing() {
+        let mut m = initialized(|m| m.set_integer(idx::RATES, idx::RATES_INPUTS));
+        m.set_real(idx::PITCH, 0.2);
+        m.set_real(idx::VELOCITY, 10.0);
+        m.do_step(0.0, 0.01, &mut NoLog).unwrap();
+        let before = m.clone();
+        m.set_real(idx::VELOCITY_RATE, -2000.0); // 10 m/s - 2000 m/s2 * 0.01 s < 0
+        let e = m.do_step(0.01, 0.01, &mut NoLog).unwrap_err();
+        assert!(e.0.starts_with("velocity = "), "{e}");
+        assert_eq!(m.states.map(f64::to_bits), before.states.map(f64::to_bits));
+        assert_eq!(m.time_now.to_bits(), before.time_now.to_bits());
+        assert_eq!(m.previous_rates, before.previous_rates);
+    }
+
+    /// Truth: a step commits its end time and substep count; states change only by it.
+    #[test]
+    fn commit_advances_time_and_records_the_substeps() {
+        let mut m = initialized(|m| m.set_integer(idx::RATES, idx::RATES_INPUTS));
+        m.set_real(idx::PITCH, 0.1);
+        m.do_step(0.0, 0.01, &mut NoLog).unwrap();
+        assert_eq!(m.time_now, 0.01);
+        assert_eq!(m.get_integer(idx::SUBSTEPS).unwrap(), 4);
+        assert!(matches!(m.current, CurrentMotion::EndOfStep(e) if e.pitch_rad == 0.1));
+        assert!(m.states.iter().any(|x| *x != 0.0), "a step at 0.1 rad moves the circulation state");
+    }
+
+    /// Truth: docs/contract.md (Errors and logging) — leaving the credible range of the
+    /// airfoil data is warned once per instance, not at every step.
+    #[test]
+    fn the_outside_data_warning_is_logged_once() {
+        let mut m = initialized(|m| {
+            m.set_integer(idx::AIRFOIL, idx::AIRFOIL_NACA23010);
+            m.set_integer(idx::RATES, idx::RATES_INPUTS);
+        });
+        m.set_real(idx::PITCH, 0.5); // 29 deg: far outside Appendix II's attached range
+        let mut log = Collect::default();
+        for k in 0..5 {
+            m.do_step(k as f64 * 0.00314, 0.00314, &mut log).unwrap();
         }
-        next.rates = if r.bool()? { RatesMode::Inputs } else { RatesMode::Differentiate };
-        next.polar_file = r.string()?;
-        for i in 0..DESCRIPTION.variables.len() {
-            if let Some(x) = input(&mut next.inputs, i) {
-                *x = r.f64()?;
-            }
+        let warnings: Vec<_> = log.0.iter().filter(|(s, _)| *s == Severity::Warning).collect();
+        assert_eq!(warnings.len(), 1, "{:?}", log.0);
+        assert!(warnings[0].1.contains("alpha_eff = 28.65 deg"), "{}", warnings[0].1);
+    }
+
+    /// Truth: docs/contract.md (FMU state) — a state written by the one field list and
+    /// read back by it continues bit for bit, polar rows and rate history included; a
+    /// truncated state is refused and changes nothing.
+    #[test]
+    fn the_state_field_list_round_trips() {
+        let mut a = initialized(|m| m.set_integer(idx::RATES, idx::RATES_DIFFERENTIATE));
+        for k in 0..7 {
+            a.set_real(idx::PITCH, 0.2 + 0.01 * k as f64);
+            a.do_step(k as f64 * 0.00314, 0.00314, &mut NoLog).unwrap();
         }
-        for k in 0..3 {
-            for o in 0..2 {
-                next.host_derivatives.value[k][o] = r.f64()?;
-                next.host_derivatives.set[k][o] = r.bool()?;
-            }
+        let mut w = Writer::default();
+        a.save(&mut w);
+        let mut b = DynamicStall::new();
+        b.restore(&mut Reader::new(&w.bytes)).unwrap();
+        let mut again = Writer::default();
+        b.save(&mut again);
+        assert_eq!(w.bytes, again.bytes);
+        for m in [&mut a, &mut b] {
+            m.set_real(idx::PITCH, 0.3);
+            m.do_step(7.0 * 0.00314, 0.00314, &mut NoLog).unwrap();
         }
-        next.previous_rates.t = r.f64()?;
-        r.f64s(&mut next.previous_rates.value)?;
-        for o in next.previous_rates.order.iter_mut() {
-            *o = r.u32()?.min(2);
-        }
-        for hist in next.history.iter_mut() {
-            r.f64s(&mut hist.t)?;
-            r.f64s(&mut hist.x)?;
-            hist.len = (r.u32()? as usize).min(crate::kinematics::HISTORY);
-        }
-        let mut states = [0.0; N_STATES];
-        r.f64s(&mut states)?;
-        next.states = AeroState::from_column_slice(&states);
-        next.current = if r.bool()? {
-            let mut v = [0.0; 8];
-            r.f64s(&mut v)?;
-            CurrentMotion::EndOfStep(Motion::from_array(v))
-        } else {
-            CurrentMotion::FromInputs
-        };
-        next.substeps_last_step = r.i32()?;
-        next.warned_outside_data = r.bool()?;
-        next.time_now = r.f64()?;
-        if r.bool()? {
-            let file = r.string()?;
-            let n = r.u32()? as usize;
-            if n.saturating_mul(32) > r.remaining() {
-                return Err(ModelError("serialized FMU state is truncated (polar rows)".into()));
-            }
-            let mut columns = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-            for c in columns.iter_mut() {
-                r.f64s(c)?;
-            }
-            let [a, cl, cd, cm] = columns;
-            let polar = Polar::from_rows(&file, a, cl, cd, cm)
-                .map_err(|e| ModelError(format!("serialized FMU state is corrupt: {e}")))?;
-            next.config.polar = Some(Arc::new(next.params.apply_lift_line(polar)));
-        }
-        r.finish()?;
-        next.loads = None;
-        *self = next;
-        Ok(())
+        assert_eq!(a.states.map(f64::to_bits), b.states.map(f64::to_bits));
+        let mut c = DynamicStall::new();
+        let e = c.restore(&mut Reader::new(&w.bytes[..w.bytes.len() - 3])).unwrap_err();
+        assert!(e.0.contains("truncated"), "{e}");
+        assert_eq!(c.time_now, 0.0);
     }
 }

@@ -14,8 +14,13 @@ bit-identical through refactors, docs/contract.md). The cases are driven through
 FMU2Slave alone, with no project code, so that the harness cannot change with the code
 it checks.
 
-Regenerate (only when a change of numbers is intended, and say so in the commit):
-    .venv/bin/python tests/python/test_bit_identity.py --write
+It also stores FMU states serialized by the reference FMUs: they must restore here and
+continue bit for bit, and these FMUs must serialize the same bytes (the byte form of a
+state is unchanged by the state-field visitor of src/state_codec.rs).
+
+Regenerate (only when a change of numbers is intended, and say so in the commit), from
+FMUs built at the reference commit:
+    BIT_IDENTITY_FMU_DIR=DIR .venv/bin/python tests/python/test_bit_identity.py --write --commit SHA
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import argparse
 import hashlib
 import json
 import math
+import os
 import pathlib
 import shutil
 import sys
@@ -33,7 +39,7 @@ import numpy as np
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 REFERENCE = REPO / "tests" / "data" / "bit_identity.json"
-FMU_DIR = REPO / "target" / "fmu"
+FMU_DIR = pathlib.Path(os.environ.get("BIT_IDENTITY_FMU_DIR", REPO / "target" / "fmu"))
 STEP = 0.00314  # the paper's step, Section III.A
 DEG = math.pi / 180.0
 
@@ -65,16 +71,25 @@ def _set(fmu, vr, values: dict):
             fmu.setString([v.valueReference], [str(value)])
 
 
-def _run(fmu_path, tmp, params, inputs_at, n_steps):
+def _run(fmu_path, tmp, params, inputs_at, n_steps, serialize_at=None, resume_from=None):
     """Steps the FMU n_steps times at STEP, inputs of each instant set before the step;
     returns {variable: array over the n_steps + 1 instants} for every output and local
-    (Integer and Boolean values as binary64)."""
+    (Integer and Boolean values as binary64). `serialize_at = k`: also returns the
+    serialized FMU state after k steps; `resume_from = (k, bytes)`: starts from that
+    state at step k instead of from t = 0."""
     fmu, vr, watched = _slave(fmu_path, tmp)
     _set(fmu, vr, params)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     _set(fmu, vr, inputs_at(0.0))
     fmu.exitInitializationMode()
+    first = 0
+    if resume_from is not None:
+        first, blob = resume_from
+        state = fmu.deSerializeFMUstate(blob)
+        fmu.setFMUstate(state)
+        fmu.freeFMUstate(state)
+    serialized = None
     reals = [vr[n].valueReference for n in watched if vr[n].type == "Real"]
     integers = [vr[n].valueReference for n in watched if vr[n].type in ("Integer", "Enumeration")]
     booleans = [vr[n].valueReference for n in watched if vr[n].type == "Boolean"]
@@ -82,8 +97,12 @@ def _run(fmu_path, tmp, params, inputs_at, n_steps):
              + [n for n in watched if vr[n].type in ("Integer", "Enumeration")]
              + [n for n in watched if vr[n].type == "Boolean"])
     rows = []
-    for i in range(n_steps + 1):
+    for i in range(first, n_steps + 1):
         t = i * STEP
+        if i == serialize_at:
+            state = fmu.getFMUstate()
+            serialized = bytes(fmu.serializeFMUstate(state))
+            fmu.freeFMUstate(state)
         _set(fmu, vr, inputs_at(t))
         row = list(fmu.getReal(reals)) if reals else []
         row += [float(x) for x in fmu.getInteger(integers)] if integers else []
@@ -94,7 +113,8 @@ def _run(fmu_path, tmp, params, inputs_at, n_steps):
     fmu.terminate()
     fmu.freeInstance()
     data = np.array(rows, dtype="<f8")
-    return {name: data[:, j] for j, name in enumerate(order)}
+    series = {name: data[:, j] for j, name in enumerate(order)}
+    return (series, serialized) if serialize_at is not None else series
 
 
 def _pitch(theta0, theta1, omega):
@@ -186,6 +206,41 @@ def compute(tmp: pathlib.Path) -> dict:
     return result
 
 
+# FMU states serialized after RESUME_STEP steps by the reference FMUs; the run resumed
+# from them must continue as the reference's own resumed run did.
+RESUME_STEP = 60
+RESUME_CASES = ("DynamicStall/pitch_k0.1_differentiate_modified", "AirfoilSection/section_cg_offset")
+
+
+def _case(key):
+    fmu_name, case = key.split("/")
+    cases = _dynamic_stall_cases() if fmu_name == "DynamicStall" else _section_cases()
+    return FMU_DIR / f"{fmu_name}.fmu", cases[case]
+
+
+def compute_states(tmp: pathlib.Path, blobs: dict | None = None) -> dict:
+    """{case: {"state": hex of the state serialized at RESUME_STEP, "resumed": digest of the
+    run resumed from `blobs[case]` (default: from the state just serialized)}}."""
+    out = {}
+    for key in RESUME_CASES:
+        fmu_path, (params, inputs, n) = _case(key)
+        _, blob = _run(fmu_path, tmp, params, inputs, n, serialize_at=RESUME_STEP)
+        start = bytes.fromhex(blobs[key]) if blobs else blob
+        resumed = _run(fmu_path, tmp, params, inputs, n, resume_from=(RESUME_STEP, start))
+        out[key] = {"state": blob.hex(), "resumed": _digest(resumed)}
+    return out
+
+
+def test_fmu_state_format_is_unchanged_and_resumes_bit_for_bit(tmp_path):
+    """A state serialized by the reference FMUs restores in these and continues exactly as
+    it did in the reference; these FMUs serialize the same bytes at the same point."""
+    reference = json.loads(REFERENCE.read_text())["states"]
+    now = compute_states(tmp_path, {k: v["state"] for k, v in reference.items()})
+    for key in RESUME_CASES:
+        assert now[key]["state"] == reference[key]["state"], f"{key}: the serialized state changed"
+        assert now[key]["resumed"] == reference[key]["resumed"], f"{key}: the resumed run changed"
+
+
 def test_packaged_fmus_are_bit_identical_to_the_reference(tmp_path):
     reference = json.loads(REFERENCE.read_text())["cases"]
     now = compute(tmp_path)
@@ -207,17 +262,25 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="bit_identity_"))
     try:
-        now = compute(tmp)
+        return _main(args, tmp)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _main(args, tmp) -> int:
+    now = compute(tmp)
     if args.write:
         REFERENCE.parent.mkdir(parents=True, exist_ok=True)
-        REFERENCE.write_text(json.dumps({"built_from_commit": args.commit, "cases": now},
-                                        indent=1, sort_keys=True) + "\n")
+        states = compute_states(tmp)
+        REFERENCE.write_text(json.dumps({"built_from_commit": args.commit, "cases": now,
+                                         "states": states}, indent=1, sort_keys=True) + "\n")
         print(REFERENCE)
         return 0
-    reference = json.loads(REFERENCE.read_text())["cases"]
+    data = json.loads(REFERENCE.read_text())
+    reference = data["cases"]
     bad = [c for c in reference if now.get(c) != reference[c]]
+    states = compute_states(tmp, {k: v["state"] for k, v in data["states"].items()})
+    bad += [f"{k} (state)" for k in data["states"] if states[k] != data["states"][k]]
     print("bit-identical" if not bad else "changed: " + ", ".join(bad))
     return 1 if bad else 0
 
