@@ -2,8 +2,8 @@
 //! paper's 0.00314 s. Truth: the physics is bounded (|CL| ≤ 2 after the start
 //! transient, see docs/models.md) and the answer converges in the substep size.
 
-mod common;
-use common::*;
+mod host;
+use host::*;
 use dynamic_stall::fmi2::types::fmi2Status::*;
 
 const H: f64 = 0.00314;
@@ -11,7 +11,7 @@ const OMEGA: f64 = 22.82;
 
 /// θ = 20 + 15 cos(ωt) deg, V = 160 m/s, b = 0.209 m, rates=inputs with exact rates.
 fn run(max_step: f64, model: i32, seconds: f64) -> (Vec<f64>, i32) {
-    let f = Fmu::initialized(
+    let f = Host::dynamic_stall_initialized(
         &[("semichord", 0.209), ("velocity", 160.0), ("max_step", max_step)],
         &[("model", model), ("rates", 1)],
     );
@@ -25,10 +25,8 @@ fn run(max_step: f64, model: i32, seconds: f64) -> (Vec<f64>, i32) {
         assert_eq!(f.set_real("pitch_rate", -a1 * OMEGA * (OMEGA * t).sin()), fmi2OK);
         assert_eq!(f.set_real("pitch_acceleration", -a1 * OMEGA * OMEGA * (OMEGA * t).cos()), fmi2OK);
         assert_eq!(f.step(t, H), fmi2OK, "{:?}", f.messages());
-        cl.push(f.get_real("CL"));
-        let vr = vr("substeps");
-        let mut s = 0;
-        dynamic_stall::fmi2::exports::fmi2GetInteger(f.c, &vr, 1, &mut s);
+        cl.push(f.real("CL"));
+        let (_, s) = f.get_int("substeps");
         most_substeps = most_substeps.max(s);
     }
     (cl, most_substeps)

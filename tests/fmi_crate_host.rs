@@ -5,7 +5,8 @@
 //! instances, steps, serialized state round trips, errors seen as errors.
 //!
 //! Skips (with a message) only when the .fmu has not been built: `scripts/build-fmu`.
-//! Truth: FMI 2.0 (the importer's view of status codes and the C API), SPEC.md.
+//! Truth: FMI 2.0 (the importer's view of status codes and the C API), docs/contract.md,
+//! sections "Behaviour", "FMU state" and "Errors and logging".
 
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};

@@ -4,16 +4,15 @@
 //!
 //! Truth: FMI 2.0 (the life cycle of an instance; fmi2FreeInstance frees everything,
 //! FMU states included; strings from fmi2GetString stay valid until the next call),
-//! SPEC.md (never crash, never leak state between instances).
+//! docs/contract.md, section "Behaviour" (never crash, never leak state between instances).
 
-mod common;
-mod harness;
+mod host;
 
 use dynamic_stall::fmi2::exports::*;
 use dynamic_stall::fmi2::types::fmi2Status::*;
 use dynamic_stall::fmi2::types::*;
 use dynamic_stall::model::{Causality, VarType};
-use harness::*;
+use host::*;
 use std::ffi::CStr;
 use std::sync::Mutex;
 
@@ -33,22 +32,19 @@ fn full_lifecycle_of_every_model_with_states_and_errors() {
 
         let uri = c("file:///tmp/does%20not%20exist/resources/");
         let host = Host::instantiate(&m, Some(&uri), true).expect("instantiate");
-        let cats = [c("logAll"), c("logStatusError"), c("logEvents")];
-        let ptrs: Vec<_> = cats.iter().map(|s| s.as_ptr()).collect();
-        host.ok(fmi2SetDebugLogging(host.c, FMI2_TRUE, ptrs.len(), ptrs.as_ptr()), "logging");
-        let unknown = [c("no %s such %n category")];
-        assert_eq!(fmi2SetDebugLogging(host.c, FMI2_TRUE, 1, &unknown[0].as_ptr()), fmi2Error);
+        host.ok(host.set_debug_logging(true, &["logAll", "logStatusError", "logEvents"]), "logging");
+        assert_eq!(host.set_debug_logging(true, &["no %s such %n category"]), fmi2Error);
 
         // Parameters before initialization, all types.
         for v in vars(m.desc, |v| v.causality == Causality::Parameter) {
             let _ = host.set_to_current(v);
         }
         let mut s0 = null_mut();
-        host.ok(fmi2GetFMUstate(host.c, &mut s0), "state in Instantiated");
-        host.ok(fmi2SetupExperiment(host.c, FMI2_TRUE, 1e-6, 0.0, FMI2_TRUE, 10.0), "setup");
-        host.ok(fmi2EnterInitializationMode(host.c), "enter");
+        host.ok(host.get_fmu_state(&mut s0), "state in Instantiated");
+        host.ok(host.setup_experiment(Some(1e-6), 0.0, Some(10.0)), "setup");
+        host.ok(host.enter_initialization_mode(), "enter");
         host.observe();
-        host.ok(fmi2ExitInitializationMode(host.c), "exit");
+        host.ok(host.exit_initialization_mode(), "exit");
 
         // Steps with every getter; strings read after further calls are still valid.
         let strings: Vec<u32> = vars(m.desc, |v| v.var_type == VarType::String).map(|v| v.value_reference).collect();
@@ -60,7 +56,9 @@ fn full_lifecycle_of_every_model_with_states_and_errors() {
             host.ok(host.step(t, H), "step");
             host.observe();
             if !strings.is_empty() {
-                host.ok(fmi2GetString(host.c, strings.as_ptr(), strings.len(), held.as_mut_ptr()), "strings");
+                // SAFETY: host.c() is live; `strings` and `held` both have strings.len() elements.
+                let st = unsafe { fmi2GetString(host.c(), strings.as_ptr(), strings.len(), held.as_mut_ptr()) };
+                host.ok(st, "strings");
                 host.observe();
                 for p in &held {
                     // SAFETY: valid until the next fmi2GetString on this instance.
@@ -69,26 +67,28 @@ fn full_lifecycle_of_every_model_with_states_and_errors() {
             }
             if k % 50 == 0 {
                 let mut s = null_mut();
-                host.ok(fmi2GetFMUstate(host.c, &mut s), "get state");
+                host.ok(host.get_fmu_state(&mut s), "get state");
                 states.push(s);
             }
             if k == 120 {
                 // Overwrite a held state in place.
-                host.ok(fmi2GetFMUstate(host.c, &mut states[0]), "overwrite state");
+                host.ok(host.get_fmu_state(&mut states[0]), "overwrite state");
             }
         }
         // Serialize, deserialize, set, free; a corrupt and a truncated copy.
         let bytes = host.serialize_state(states[1]);
-        let mut copy = null_mut();
-        host.ok(fmi2DeSerializeFMUstate(host.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut copy), "deserialize");
-        host.ok(fmi2SetFMUstate(host.c, copy), "set");
+        let (st, mut copy) = host.deserialize_state(&bytes);
+        host.ok(st, "deserialize");
+        host.ok(host.set_fmu_state(copy), "set");
         let mut corrupt = bytes.clone();
         corrupt[bytes.len() / 2] ^= 0x40;
-        let mut none = null_mut();
-        assert_eq!(fmi2DeSerializeFMUstate(host.c, corrupt.as_ptr() as *const fmi2Byte, corrupt.len(), &mut none), fmi2Error);
-        assert_eq!(fmi2DeSerializeFMUstate(host.c, bytes.as_ptr() as *const fmi2Byte, bytes.len() / 3, &mut none), fmi2Error);
+        let (st, none) = host.deserialize_state(&corrupt);
+        assert_eq!(st, fmi2Error);
         assert!(none.is_null());
-        host.ok(fmi2FreeFMUstate(host.c, &mut copy), "free copy");
+        let (st, none) = host.deserialize_state(&bytes[..bytes.len() / 3]);
+        assert_eq!(st, fmi2Error);
+        assert!(none.is_null());
+        host.ok(host.free_fmu_state(&mut copy), "free copy");
 
         // Error paths: non-finite input, unknown reference, wrong type, wrong state, NULLs.
         if let Some(v) = vars(m.desc, |v| v.causality == Causality::Input && v.var_type == VarType::Real).next() {
@@ -97,27 +97,32 @@ fn full_lifecycle_of_every_model_with_states_and_errors() {
         assert_eq!(host.get_real_vr(4_000_000).0, fmi2Error);
         let real = vars(m.desc, |v| v.var_type == VarType::Real).next().unwrap().value_reference;
         assert_eq!(host.get_int_vr(real).0, fmi2Error);
-        assert_eq!(fmi2EnterInitializationMode(host.c), fmi2Error);
-        assert_eq!(fmi2GetReal(host.c, null(), 1, null_mut()), fmi2Error);
+        assert_eq!(host.enter_initialization_mode(), fmi2Error);
+        // SAFETY: host.c() is live; the NULL arrays are checked and refused (what is tested).
+        assert_eq!(unsafe { fmi2GetReal(host.c(), null(), 1, null_mut()) }, fmi2Error);
         assert_eq!(host.step(host.time() + 1.0, H), fmi2Error);
         assert_eq!(host.step(host.time(), 1e9), fmi2Error, "past stopTime");
-        assert_eq!(fmi2GetDirectionalDerivative(host.c, null(), 0, null(), 0, null(), null_mut()), fmi2Error);
-        assert_eq!(fmi2GetRealOutputDerivatives(host.c, null(), 0, null(), null_mut()), fmi2Error);
+        // SAFETY: host.c() is live; every array is empty (n = 0), so never read.
+        unsafe {
+            assert_eq!(fmi2GetDirectionalDerivative(host.c(), null(), 0, null(), 0, null(), null_mut()), fmi2Error);
+            assert_eq!(fmi2GetRealOutputDerivatives(host.c(), null(), 0, null(), null_mut()), fmi2Error);
+        }
         let mut status = fmi2OK;
-        host.ok(fmi2GetStatus(host.c, FMI2_DO_STEP_STATUS, &mut status), "status");
+        // SAFETY: host.c() is live; `status` is one writable status.
+        host.ok(unsafe { fmi2GetStatus(host.c(), FMI2_DO_STEP_STATUS, &mut status) }, "status");
 
         // Back to the last good state, on, terminate, reset, a second run, free with states held.
-        host.ok(fmi2SetFMUstate(host.c, states[2]), "recover");
+        host.ok(host.set_fmu_state(states[2]), "recover");
         host.run(20, H, 0);
-        host.ok(fmi2Terminate(host.c), "terminate");
+        host.ok(host.terminate(), "terminate");
         host.observe();
-        host.ok(fmi2Reset(host.c), "reset");
-        host.ok(fmi2SetFMUstate(host.c, s0), "pre-initialization state");
+        host.ok(host.reset(), "reset");
+        host.ok(host.set_fmu_state(s0), "pre-initialization state");
         host.init(0.0, None);
         host.run(50, H, 1);
         let mut freed = states.pop().unwrap();
-        host.ok(fmi2FreeFMUstate(host.c, &mut freed), "free one");
-        assert_eq!(fmi2FreeFMUstate(host.c, &mut freed), fmi2OK, "freeing NULL again is ignored");
+        host.ok(host.free_fmu_state(&mut freed), "free one");
+        assert_eq!(host.free_fmu_state(&mut freed), fmi2OK, "freeing NULL again is ignored");
         // The rest (s0 and three more) are freed by fmi2FreeInstance.
     }
 }
@@ -155,16 +160,18 @@ fn long_run_keeps_resident_memory_flat() {
             let st = host.step(t, H);
             assert_eq!(st, fmi2OK, "{}: step {k}: {:?}", m.id, host.last_error());
             t += H;
-            assert_eq!(fmi2GetReal(host.c, outputs.as_ptr(), outputs.len(), values.as_mut_ptr()), fmi2OK);
+            // SAFETY: host.c() is live; `outputs` and `values` both have outputs.len() elements.
+            let st = unsafe { fmi2GetReal(host.c(), outputs.as_ptr(), outputs.len(), values.as_mut_ptr()) };
+            assert_eq!(st, fmi2OK);
             if k % 1000 == 0 {
-                host.ok(fmi2GetFMUstate(host.c, &mut s), "state");
-                host.log.messages.lock().unwrap().clear();
+                host.ok(host.get_fmu_state(&mut s), "state");
+                host.clear();
             }
             if k == 10_000.min(steps / 2) {
                 rss_early = rss_bytes();
             }
         }
-        host.ok(fmi2FreeFMUstate(host.c, &mut s), "free");
+        host.ok(host.free_fmu_state(&mut s), "free");
         let rss_end = rss_bytes();
         let growth = rss_end as i64 - rss_early as i64;
         println!(

@@ -4,19 +4,18 @@
 //!
 //! Truth: the FMI 2.0 standard, section 4.2.4 (the table of which function may be called
 //! in which state, Co-Simulation) and section 2.1 (status codes, fmi2FreeFMUstate(NULL),
-//! fmi2Reset), and SPEC.md's Behaviour section (an error names the variable and the value
-//! and leaves the last good state intact). Tests that fmi_api.rs already makes for
+//! fmi2Reset), and docs/contract.md, section "Errors and logging" (an error names the variable
+//! and the value and leaves the last good state intact). Tests that fmi_api.rs already makes for
 //! DynamicStall alone are generalised here, not repeated.
 
-mod common;
-mod harness;
+mod host;
 
 use dynamic_stall::fmi2::exports::*;
 use dynamic_stall::fmi2::instance::MachineState::{self, *};
 use dynamic_stall::fmi2::types::fmi2Status::*;
 use dynamic_stall::fmi2::types::*;
 use dynamic_stall::model::{Causality, VarType, Variable};
-use harness::*;
+use host::*;
 
 // ---------------------------------------------------------------------------------------
 // The standard's table, written out here independently of the library's masks.
@@ -43,79 +42,102 @@ struct Fixture<'a> {
 type Call = fn(&mut Fixture) -> fmi2Status;
 
 /// (function, states the standard allows it in, a call with valid arguments).
+///
+/// Every raw call here gets the live component of `f.host` and arrays that are empty
+/// (n = 0, NULL: never read) or locals of the stated length; `f.state` is NULL or an FMU
+/// state this instance made (`in_state`).
 fn table() -> Vec<(&'static str, &'static [MachineState], Call)> {
     vec![
-        ("fmi2SetDebugLogging", NOT_FATAL, |f| fmi2SetDebugLogging(f.host.c, FMI2_TRUE, 0, null())),
-        ("fmi2SetupExperiment", &[Instantiated], |f| fmi2SetupExperiment(f.host.c, FMI2_FALSE, 0.0, 0.0, FMI2_FALSE, 0.0)),
-        ("fmi2EnterInitializationMode", &[Instantiated], |f| fmi2EnterInitializationMode(f.host.c)),
-        ("fmi2ExitInitializationMode", &[InitializationMode], |f| fmi2ExitInitializationMode(f.host.c)),
-        ("fmi2Terminate", &[StepComplete, StepFailed], |f| fmi2Terminate(f.host.c)),
-        ("fmi2Reset", NOT_FATAL, |f| fmi2Reset(f.host.c)),
-        ("fmi2GetReal", GETTERS, |f| fmi2GetReal(f.host.c, null(), 0, null_mut())),
-        ("fmi2GetInteger", GETTERS, |f| fmi2GetInteger(f.host.c, null(), 0, null_mut())),
-        ("fmi2GetBoolean", GETTERS, |f| fmi2GetBoolean(f.host.c, null(), 0, null_mut())),
-        ("fmi2GetString", GETTERS, |f| fmi2GetString(f.host.c, null(), 0, null_mut())),
-        ("fmi2SetReal", SETTERS, |f| fmi2SetReal(f.host.c, null(), 0, null())),
-        ("fmi2SetInteger", SETTERS, |f| fmi2SetInteger(f.host.c, null(), 0, null())),
-        ("fmi2SetBoolean", SETTERS, |f| fmi2SetBoolean(f.host.c, null(), 0, null())),
-        ("fmi2SetString", SETTERS, |f| fmi2SetString(f.host.c, null(), 0, null())),
+        ("fmi2SetDebugLogging", NOT_FATAL, |f| f.host.set_debug_logging(true, &[])),
+        ("fmi2SetupExperiment", &[Instantiated], |f| f.host.setup_experiment(None, 0.0, None)),
+        ("fmi2EnterInitializationMode", &[Instantiated], |f| f.host.enter_initialization_mode()),
+        ("fmi2ExitInitializationMode", &[InitializationMode], |f| f.host.exit_initialization_mode()),
+        ("fmi2Terminate", &[StepComplete, StepFailed], |f| f.host.terminate()),
+        ("fmi2Reset", NOT_FATAL, |f| f.host.reset()),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2GetReal", GETTERS, |f| unsafe { fmi2GetReal(f.host.c(), null(), 0, null_mut()) }),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2GetInteger", GETTERS, |f| unsafe { fmi2GetInteger(f.host.c(), null(), 0, null_mut()) }),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2GetBoolean", GETTERS, |f| unsafe { fmi2GetBoolean(f.host.c(), null(), 0, null_mut()) }),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2GetString", GETTERS, |f| unsafe { fmi2GetString(f.host.c(), null(), 0, null_mut()) }),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2SetReal", SETTERS, |f| unsafe { fmi2SetReal(f.host.c(), null(), 0, null()) }),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2SetInteger", SETTERS, |f| unsafe { fmi2SetInteger(f.host.c(), null(), 0, null()) }),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2SetBoolean", SETTERS, |f| unsafe { fmi2SetBoolean(f.host.c(), null(), 0, null()) }),
+        // SAFETY: live component; n = 0: the NULL arrays are never read.
+        ("fmi2SetString", SETTERS, |f| unsafe { fmi2SetString(f.host.c(), null(), 0, null()) }),
         ("fmi2GetFMUstate", NOT_FATAL, |f| {
             let mut s = null_mut();
-            let st = fmi2GetFMUstate(f.host.c, &mut s);
+            let st = f.host.get_fmu_state(&mut s);
             if !s.is_null() {
-                fmi2FreeFMUstate(f.host.c, &mut s);
+                f.host.free_fmu_state(&mut s);
             }
             st
         }),
-        ("fmi2SetFMUstate", NOT_FATAL, |f| fmi2SetFMUstate(f.host.c, f.state)),
-        ("fmi2FreeFMUstate", NOT_FATAL, |f| fmi2FreeFMUstate(f.host.c, &mut f.state)),
+        ("fmi2SetFMUstate", NOT_FATAL, |f| f.host.set_fmu_state(f.state)),
+        ("fmi2FreeFMUstate", NOT_FATAL, |f| f.host.free_fmu_state(&mut f.state)),
         ("fmi2SerializedFMUstateSize", NOT_FATAL, |f| {
             let mut n = 0;
-            fmi2SerializedFMUstateSize(f.host.c, f.state, &mut n)
+            // SAFETY: live component; `f.state` is this instance's; `n` is one writable size.
+            unsafe { fmi2SerializedFMUstateSize(f.host.c(), f.state, &mut n) }
         }),
         ("fmi2SerializeFMUstate", NOT_FATAL, |f| {
             let mut buf = vec![0u8; f.bytes.len()];
-            fmi2SerializeFMUstate(f.host.c, f.state, buf.as_mut_ptr() as *mut fmi2Byte, buf.len())
+            // SAFETY: live component; `f.state` is this instance's; `buf` has the buf.len() bytes passed.
+            unsafe { fmi2SerializeFMUstate(f.host.c(), f.state, buf.as_mut_ptr() as *mut fmi2Byte, buf.len()) }
         }),
         ("fmi2DeSerializeFMUstate", NOT_FATAL, |f| {
-            let mut s = null_mut();
-            let st = fmi2DeSerializeFMUstate(f.host.c, f.bytes.as_ptr() as *const fmi2Byte, f.bytes.len(), &mut s);
+            let (st, mut s) = f.host.deserialize_state(f.bytes);
             if !s.is_null() {
-                fmi2FreeFMUstate(f.host.c, &mut s);
+                f.host.free_fmu_state(&mut s);
             }
             st
         }),
         ("fmi2GetDirectionalDerivative", GETTERS, |f| {
-            fmi2GetDirectionalDerivative(f.host.c, null(), 0, null(), 0, null(), null_mut())
+            // SAFETY: live component; every array is empty (n = 0), never read.
+            unsafe { fmi2GetDirectionalDerivative(f.host.c(), null(), 0, null(), 0, null(), null_mut()) }
         }),
-        ("fmi2SetRealInputDerivatives", SETTERS, |f| fmi2SetRealInputDerivatives(f.host.c, null(), 0, null(), null())),
+        ("fmi2SetRealInputDerivatives", SETTERS, |f| {
+            // SAFETY: live component; every array is empty (n = 0), never read.
+            unsafe { fmi2SetRealInputDerivatives(f.host.c(), null(), 0, null(), null()) }
+        }),
         ("fmi2GetRealOutputDerivatives", OUTPUT_DERIVATIVES, |f| {
-            fmi2GetRealOutputDerivatives(f.host.c, null(), 0, null(), null_mut())
+            // SAFETY: live component; every array is empty (n = 0), never read.
+            unsafe { fmi2GetRealOutputDerivatives(f.host.c(), null(), 0, null(), null_mut()) }
         }),
         ("fmi2DoStep", &[StepComplete], |f| {
             let t = if f.host.machine_state() == StepComplete { f.host.time() } else { 0.0 };
             f.host.step(t, H)
         }),
-        ("fmi2CancelStep", &[], |f| fmi2CancelStep(f.host.c)),
+        ("fmi2CancelStep", &[], |f| f.host.cancel_step()),
         ("fmi2GetStatus", STATUS, |f| {
             let mut s = fmi2Fatal;
-            fmi2GetStatus(f.host.c, FMI2_DO_STEP_STATUS, &mut s)
+            // SAFETY: live component; `s` is one writable status.
+            unsafe { fmi2GetStatus(f.host.c(), FMI2_DO_STEP_STATUS, &mut s) }
         }),
         ("fmi2GetRealStatus", STATUS, |f| {
             let mut x = 0.0;
-            fmi2GetRealStatus(f.host.c, FMI2_LAST_SUCCESSFUL_TIME, &mut x)
+            // SAFETY: live component; `x` is one writable Real.
+            unsafe { fmi2GetRealStatus(f.host.c(), FMI2_LAST_SUCCESSFUL_TIME, &mut x) }
         }),
         ("fmi2GetIntegerStatus", STATUS, |f| {
             let mut x = 0;
-            fmi2GetIntegerStatus(f.host.c, FMI2_DO_STEP_STATUS, &mut x)
+            // SAFETY: live component; `x` is one writable Integer.
+            unsafe { fmi2GetIntegerStatus(f.host.c(), FMI2_DO_STEP_STATUS, &mut x) }
         }),
         ("fmi2GetBooleanStatus", STATUS, |f| {
             let mut x = 0;
-            fmi2GetBooleanStatus(f.host.c, FMI2_TERMINATED, &mut x)
+            // SAFETY: live component; `x` is one writable Boolean.
+            unsafe { fmi2GetBooleanStatus(f.host.c(), FMI2_TERMINATED, &mut x) }
         }),
         ("fmi2GetStringStatus", STATUS, |f| {
             let mut x: fmi2String = null();
-            fmi2GetStringStatus(f.host.c, FMI2_PENDING_STATUS, &mut x)
+            // SAFETY: live component; `x` is one writable string pointer.
+            unsafe { fmi2GetStringStatus(f.host.c(), FMI2_PENDING_STATUS, &mut x) }
         }),
     ]
 }
@@ -127,15 +149,15 @@ fn in_state(m: &ModelInfo, state: MachineState) -> (Host, fmi2FMUstate, Vec<u8>)
     let natural = match state {
         Instantiated => Instantiated,
         InitializationMode => {
-            host.ok(fmi2SetupExperiment(host.c, FMI2_FALSE, 0.0, 0.0, FMI2_FALSE, 0.0), "setup");
-            host.ok(fmi2EnterInitializationMode(host.c), "enter");
+            host.ok(host.setup_experiment(None, 0.0, None), "setup");
+            host.ok(host.enter_initialization_mode(), "enter");
             InitializationMode
         }
         _ => {
             host.init(0.0, None);
             host.run(2, H, 0);
             if state == Terminated {
-                host.ok(fmi2Terminate(host.c), "terminate");
+                host.ok(host.terminate(), "terminate");
                 Terminated
             } else {
                 StepComplete
@@ -143,7 +165,7 @@ fn in_state(m: &ModelInfo, state: MachineState) -> (Host, fmi2FMUstate, Vec<u8>)
         }
     };
     let mut s = null_mut();
-    host.ok(fmi2GetFMUstate(host.c, &mut s), "fmi2GetFMUstate");
+    host.ok(host.get_fmu_state(&mut s), "fmi2GetFMUstate");
     let bytes = host.serialize_state(s);
     if state != natural {
         host.force_state(state);
@@ -163,7 +185,7 @@ fn snapshot(host: &Host) -> Vec<u8> {
     bytes
 }
 
-fn is_state_message(m: &common::Message, function: &str) -> bool {
+fn is_state_message(m: &host::Message, function: &str) -> bool {
     m.0 == fmi2Error && m.2.contains(function) && m.2.contains("illegal call sequence")
 }
 
@@ -204,16 +226,16 @@ fn every_function_in_every_state_follows_the_standards_table() {
 /// fmi2FreeInstance is allowed in every state, with FMU states still held; NULL is a no-op.
 #[test]
 fn free_instance_in_every_state_and_null() {
-    fmi2FreeInstance(null_mut());
+    // SAFETY: a NULL component is allowed by the contract; fmi2FreeInstance(NULL) does nothing.
+    unsafe { fmi2FreeInstance(null_mut()) };
     for m in models() {
         for &state in &ALL_STATES {
-            let (mut host, _s, _) = in_state(&m, state);
+            let (host, _s, _) = in_state(&m, state);
             let mut extra = null_mut();
             if state != Fatal {
-                host.ok(fmi2GetFMUstate(host.c, &mut extra), "second state");
+                host.ok(host.get_fmu_state(&mut extra), "second state");
             }
-            fmi2FreeInstance(host.c);
-            host.c = null_mut(); // freed: Drop must not free it again
+            host.free_instance(); // fmi2FreeInstance now; Drop does not free it again
         }
     }
 }
@@ -231,7 +253,9 @@ fn null_component_everywhere() {
     let mut st = fmi2OK;
     let mut p: fmi2String = null();
     let vr = 1u32;
-    let statuses = [
+    // SAFETY: a NULL component is checked first and refused (the contract allows NULL); the
+    // other pointers are NULL, empty (n = 0) or point to one local of the stated type.
+    let statuses = unsafe { [
         fmi2SetDebugLogging(c, 1, 0, null()),
         fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
         fmi2EnterInitializationMode(c),
@@ -262,38 +286,41 @@ fn null_component_everywhere() {
         fmi2GetIntegerStatus(c, 0, &mut i),
         fmi2GetBooleanStatus(c, FMI2_TERMINATED, &mut i),
         fmi2GetStringStatus(c, FMI2_PENDING_STATUS, &mut p),
-    ];
+    ] };
     for (k, status) in statuses.iter().enumerate() {
         assert_eq!(*status, fmi2Error, "call #{k} with a NULL component");
     }
-    fmi2FreeInstance(c);
+    // SAFETY: as above; fmi2FreeInstance(NULL) does nothing.
+    unsafe { fmi2FreeInstance(c) };
 }
 
 /// fmi2Instantiate with each string argument NULL: NULL back, and a message where a logger is known.
 #[test]
 fn instantiate_with_null_arguments() {
     let m = &models()[0];
-    let log = Box::new(common::Log { messages: std::sync::Mutex::new(Vec::new()) });
-    let cb = fmi2CallbackFunctions {
-        logger: common::logger_fn(),
-        allocate_memory: None,
-        free_memory: None,
-        step_finished: None,
-        component_environment: &*log as *const common::Log as *mut std::os::raw::c_void,
-    };
+    let log = Box::new(host::Log::default());
+    let cb = log.callbacks();
     let name = c("x");
     let guid = c(&m.guid);
-    assert!(fmi2Instantiate(null(), FMI2_CO_SIMULATION, guid.as_ptr(), null(), &cb, 0, 0).is_null());
-    assert!(log.messages.lock().unwrap().iter().any(|x| x.2.contains("instanceName")));
-    assert!(fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, null(), null(), &cb, 0, 0).is_null());
-    assert!(log.messages.lock().unwrap().iter().any(|x| x.2.contains("fmuGUID")), "{:?}", log.messages);
+    // The strings below are NULL or NUL-terminated (CStrings, a NUL-ended byte array) and
+    // alive for the calls; `cb` and the log it records into outlive the one instance made.
+    // SAFETY: see above.
+    assert!(unsafe { fmi2Instantiate(null(), FMI2_CO_SIMULATION, guid.as_ptr(), null(), &cb, 0, 0) }.is_null());
+    assert!(log.messages().iter().any(|x| x.2.contains("instanceName")));
+    // SAFETY: see above.
+    assert!(unsafe { fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, null(), null(), &cb, 0, 0) }.is_null());
+    assert!(log.messages().iter().any(|x| x.2.contains("fmuGUID")), "{:?}", log.messages);
     // Invalid UTF-8 in the GUID is refused, not trusted.
     let bad = [0xffu8, 0xfe, 0];
-    assert!(fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, bad.as_ptr() as fmi2String, null(), &cb, 0, 0).is_null());
+    // SAFETY: see above.
+    let refused = unsafe { fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, bad.as_ptr() as fmi2String, null(), &cb, 0, 0) };
+    assert!(refused.is_null());
     // A resource location of NULL is legal (see tests/resources.rs for URIs).
-    let c_ok = fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), null(), &cb, 0, 0);
+    // SAFETY: see above.
+    let c_ok = unsafe { fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr(), null(), &cb, 0, 0) };
     assert!(!c_ok.is_null());
-    fmi2FreeInstance(c_ok);
+    // SAFETY: c_ok is the live component just made, freed once.
+    unsafe { fmi2FreeInstance(c_ok) };
 }
 
 /// Each pointer argument NULL (with n > 0) in a state where the call is allowed:
@@ -313,15 +340,18 @@ fn every_pointer_argument_null() {
             .unwrap_or(real);
         let before = host.serialize();
         let mut own = null_mut();
-        host.ok(fmi2GetFMUstate(host.c, &mut own), "own state");
+        host.ok(host.get_fmu_state(&mut own), "own state");
         let bytes = host.serialize_state(own);
         let (mut x, mut i, mut p) = (0.0, 0, null::<std::os::raw::c_char>());
         let one = 1;
         let cat = c("logAll");
         let cats_with_null = [cat.as_ptr(), null()];
         let strings_with_null: [fmi2String; 1] = [null()];
-        let c_ = host.c;
-        let cases: Vec<(&str, &str, fmi2Status)> = vec![
+        let c_ = host.c();
+        // SAFETY: c_ is live; each call has one NULL pointer with n > 0 (checked and refused by
+        // the FMU: what is tested), and its other pointers point to locals of the stated
+        // length (n = 1 or 2) or are NULL; `own` is a state this instance made.
+        let cases: Vec<(&str, &str, fmi2Status)> = unsafe { vec![
             ("fmi2SetDebugLogging", "categories", fmi2SetDebugLogging(c_, 1, 1, null())),
             ("fmi2SetDebugLogging", "category", fmi2SetDebugLogging(c_, 1, 2, cats_with_null.as_ptr())),
             ("fmi2GetReal", "vr", fmi2GetReal(c_, null(), 1, &mut x)),
@@ -364,7 +394,7 @@ fn every_pointer_argument_null() {
             ("fmi2GetStringStatus", "fmi2PendingStatus", fmi2GetStringStatus(c_, FMI2_PENDING_STATUS, null_mut())),
             ("fmi2GetDirectionalDerivative", "directional", fmi2GetDirectionalDerivative(c_, null(), 1, null(), 1, null(), null_mut())),
             ("fmi2GetRealOutputDerivatives", "output derivatives", fmi2GetRealOutputDerivatives(c_, null(), 1, null(), null_mut())),
-        ];
+        ] };
         let msgs = host.messages();
         for (function, argument, status) in &cases {
             assert_eq!(*status, fmi2Error, "{}: {function} with {argument} NULL", m.id);
@@ -375,9 +405,10 @@ fn every_pointer_argument_null() {
             );
         }
         // fmi2FreeFMUstate(NULL) and of *NULL are ignored, as the standard says.
-        assert_eq!(fmi2FreeFMUstate(host.c, null_mut()), fmi2OK);
-        assert_eq!(fmi2FreeFMUstate(host.c, &mut null_mut()), fmi2OK);
-        host.ok(fmi2FreeFMUstate(host.c, &mut own), "free own");
+        // SAFETY: host.c() is live; a NULL slot is allowed (ignored).
+        assert_eq!(unsafe { fmi2FreeFMUstate(host.c(), null_mut()) }, fmi2OK);
+        assert_eq!(host.free_fmu_state(&mut null_mut()), fmi2OK);
+        host.ok(host.free_fmu_state(&mut own), "free own");
         assert_eq!(host.serialize(), before, "{}: NULL arguments changed the instance", m.id);
         assert!(host.internal_errors().is_empty());
         host.run(2, H, 0);
@@ -401,16 +432,23 @@ fn unknown_value_references_for_every_accessor() {
         let unknown = [all_vrs(&m).into_iter().max().unwrap() + 1000, u32::MAX];
         for vr in unknown {
             let (x, i, b, p) = (1.0, 1, FMI2_TRUE, c("x"));
+            // The raw calls below pass host.c(), live, with one value reference and one value
+            // each (nvr = 1; the string is a NUL-terminated CString alive for the call).
             let calls: [(&str, &dyn Fn() -> fmi2Status); 9] = [
                 ("fmi2GetReal", &|| host.get_real_vr(vr).0),
                 ("fmi2GetInteger", &|| host.get_int_vr(vr).0),
                 ("fmi2GetBoolean", &|| host.get_bool_vr(vr).0),
                 ("fmi2GetString", &|| host.get_string_vr(vr).0),
-                ("fmi2SetReal", &|| fmi2SetReal(host.c, &vr, 1, &x)),
-                ("fmi2SetInteger", &|| fmi2SetInteger(host.c, &vr, 1, &i)),
-                ("fmi2SetBoolean", &|| fmi2SetBoolean(host.c, &vr, 1, &b)),
-                ("fmi2SetString", &|| fmi2SetString(host.c, &vr, 1, &p.as_ptr())),
-                ("fmi2SetRealInputDerivatives", &|| fmi2SetRealInputDerivatives(host.c, &vr, 1, &1, &x)),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                ("fmi2SetReal", &|| unsafe { fmi2SetReal(host.c(), &vr, 1, &x) }),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                ("fmi2SetInteger", &|| unsafe { fmi2SetInteger(host.c(), &vr, 1, &i) }),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                ("fmi2SetBoolean", &|| unsafe { fmi2SetBoolean(host.c(), &vr, 1, &b) }),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                ("fmi2SetString", &|| unsafe { fmi2SetString(host.c(), &vr, 1, &p.as_ptr()) }),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                ("fmi2SetRealInputDerivatives", &|| unsafe { fmi2SetRealInputDerivatives(host.c(), &vr, 1, &1, &x) }),
             ];
             for (function, call) in calls {
                 host.clear();
@@ -424,7 +462,8 @@ fn unknown_value_references_for_every_accessor() {
         if let Some(v) = input {
             let vrs = [v.value_reference, unknown[0]];
             let old = host.get_real_vr(v.value_reference).1;
-            assert_eq!(fmi2SetReal(host.c, vrs.as_ptr(), 2, [old + 0.01, 1.0].as_ptr()), fmi2Error);
+            // SAFETY: host.c() is live; two value references and two values (nvr = 2).
+            assert_eq!(unsafe { fmi2SetReal(host.c(), vrs.as_ptr(), 2, [old + 0.01, 1.0].as_ptr()) }, fmi2Error);
             assert_eq!(host.get_real_vr(v.value_reference).1.to_bits(), old.to_bits(), "{}: partially set", m.id);
         }
         assert_eq!(host.serialize(), before);
@@ -447,15 +486,21 @@ fn every_variable_through_every_wrong_accessor() {
                 own => own == t,
             };
             let (x, i, b, p) = (0.0, 1, FMI2_FALSE, c(""));
+            // The raw calls below pass host.c(), live, with one value reference and one value
+            // each (nvr = 1; the string is a NUL-terminated CString alive for the call).
             let calls: [(VarType, &str, &dyn Fn() -> fmi2Status); 8] = [
                 (VarType::Real, "fmi2GetReal", &|| host.get_real_vr(vr).0),
                 (VarType::Integer, "fmi2GetInteger", &|| host.get_int_vr(vr).0),
                 (VarType::Boolean, "fmi2GetBoolean", &|| host.get_bool_vr(vr).0),
                 (VarType::String, "fmi2GetString", &|| host.get_string_vr(vr).0),
-                (VarType::Real, "fmi2SetReal", &|| fmi2SetReal(host.c, &vr, 1, &x)),
-                (VarType::Integer, "fmi2SetInteger", &|| fmi2SetInteger(host.c, &vr, 1, &i)),
-                (VarType::Boolean, "fmi2SetBoolean", &|| fmi2SetBoolean(host.c, &vr, 1, &b)),
-                (VarType::String, "fmi2SetString", &|| fmi2SetString(host.c, &vr, 1, &p.as_ptr())),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                (VarType::Real, "fmi2SetReal", &|| unsafe { fmi2SetReal(host.c(), &vr, 1, &x) }),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                (VarType::Integer, "fmi2SetInteger", &|| unsafe { fmi2SetInteger(host.c(), &vr, 1, &i) }),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                (VarType::Boolean, "fmi2SetBoolean", &|| unsafe { fmi2SetBoolean(host.c(), &vr, 1, &b) }),
+                // SAFETY: live component; one value reference, one value (nvr = 1).
+                (VarType::String, "fmi2SetString", &|| unsafe { fmi2SetString(host.c(), &vr, 1, &p.as_ptr()) }),
             ];
             for (t, function, call) in calls {
                 if accessor_ok(t) {
@@ -480,26 +525,27 @@ fn nvr_zero_is_a_no_op() {
     for m in models() {
         for state in [InitializationMode, StepComplete] {
             let (host, mut s, _) = in_state(&m, state);
-            host.ok(fmi2FreeFMUstate(host.c, &mut s), "free");
+            host.ok(host.free_fmu_state(&mut s), "free");
             let before = host.serialize();
             host.clear();
-            let statuses = [
-                fmi2GetReal(host.c, null(), 0, null_mut()),
-                fmi2GetInteger(host.c, null(), 0, null_mut()),
-                fmi2GetBoolean(host.c, null(), 0, null_mut()),
-                fmi2GetString(host.c, null(), 0, null_mut()),
-                fmi2SetReal(host.c, null(), 0, null()),
-                fmi2SetInteger(host.c, null(), 0, null()),
-                fmi2SetBoolean(host.c, null(), 0, null()),
-                fmi2SetString(host.c, null(), 0, null()),
-                fmi2SetRealInputDerivatives(host.c, null(), 0, null(), null()),
-                fmi2SetDebugLogging(host.c, FMI2_FALSE, 0, null()),
-            ];
+            // SAFETY: host.c() is live; every array is empty (n = 0), so NULL is never read.
+            let statuses = unsafe { [
+                fmi2GetReal(host.c(), null(), 0, null_mut()),
+                fmi2GetInteger(host.c(), null(), 0, null_mut()),
+                fmi2GetBoolean(host.c(), null(), 0, null_mut()),
+                fmi2GetString(host.c(), null(), 0, null_mut()),
+                fmi2SetReal(host.c(), null(), 0, null()),
+                fmi2SetInteger(host.c(), null(), 0, null()),
+                fmi2SetBoolean(host.c(), null(), 0, null()),
+                fmi2SetString(host.c(), null(), 0, null()),
+                fmi2SetRealInputDerivatives(host.c(), null(), 0, null(), null()),
+                fmi2SetDebugLogging(host.c(), FMI2_FALSE, 0, null()),
+            ] };
             for (k, st) in statuses.iter().enumerate() {
                 assert_eq!(*st, fmi2OK, "{}: array call #{k} with nvr = 0 in {state:?}: {:?}", m.id, host.messages());
             }
             // fmi2SetDebugLogging(fmi2False, 0, NULL) switched every category off: on again.
-            host.ok(fmi2SetDebugLogging(host.c, FMI2_TRUE, 0, null()), "logging on");
+            host.ok(host.set_debug_logging(true, &[]), "logging on");
             assert_eq!(host.serialize(), before, "{}: nvr = 0 changed the instance", m.id);
         }
     }
@@ -536,11 +582,11 @@ fn which_variable_may_be_set_when() {
         set_all(&fixed, fmi2OK, "in Instantiated");
         set_all(&tunable, fmi2OK, "in Instantiated");
         set_all(&inputs, fmi2OK, "in Instantiated");
-        host.ok(fmi2SetupExperiment(host.c, FMI2_FALSE, 0.0, 0.0, FMI2_FALSE, 0.0), "setup");
-        host.ok(fmi2EnterInitializationMode(host.c), "enter");
+        host.ok(host.setup_experiment(None, 0.0, None), "setup");
+        host.ok(host.enter_initialization_mode(), "enter");
         set_all(&fixed, fmi2OK, "in InitializationMode");
         set_all(&tunable, fmi2OK, "in InitializationMode");
-        host.ok(fmi2ExitInitializationMode(host.c), "exit");
+        host.ok(host.exit_initialization_mode(), "exit");
         host.run(2, H, 0);
         let before = host.serialize();
         set_all(&fixed, fmi2Error, "after initialization");
@@ -548,7 +594,7 @@ fn which_variable_may_be_set_when() {
         assert_eq!(host.serialize(), before, "{}: refused sets changed the instance", m.id);
         set_all(&tunable, fmi2OK, "between steps");
         set_all(&inputs, fmi2OK, "between steps");
-        host.ok(fmi2Terminate(host.c), "terminate");
+        host.ok(host.terminate(), "terminate");
         set_all(&tunable, fmi2Error, "after fmi2Terminate");
         set_all(&inputs, fmi2Error, "after fmi2Terminate");
         // Values stay readable after termination.
@@ -676,7 +722,9 @@ fn input_derivatives_are_checked() {
             (input.value_reference, 2, f64::INFINITY),
             (output.value_reference, 1, 1.0),
         ] {
-            assert_eq!(fmi2SetRealInputDerivatives(host.c, &vr, 1, &order, &value), fmi2Error, "{}: {vr} {order} {value}", m.id);
+            // SAFETY: host.c() is live; one value reference, one order, one value (nvr = 1).
+            let st = unsafe { fmi2SetRealInputDerivatives(host.c(), &vr, 1, &order, &value) };
+            assert_eq!(st, fmi2Error, "{}: {vr} {order} {value}", m.id);
             assert!(host.last_error().unwrap().contains("fmi2SetRealInputDerivatives"));
         }
         assert_eq!(host.serialize(), before);
@@ -729,7 +777,7 @@ fn stepping_past_stop_time() {
         host.ok(host.step(t, stop - t), "the last step, to stopTime exactly");
         assert_eq!(host.step(stop, H), fmi2Error);
         assert_eq!(host.step(stop, 1e-3 * H), fmi2Error, "{}: any step past stopTime", m.id);
-        host.ok(fmi2Terminate(host.c), "terminate at stopTime");
+        host.ok(host.terminate(), "terminate at stopTime");
 
         // stopTime == startTime: initialized, but no step possible.
         let host = Host::initialized(&m, 1.0, Some(1.0));
@@ -738,7 +786,7 @@ fn stepping_past_stop_time() {
         // Inconsistent experiments.
         for (start, stop) in [(1.0, 0.5), (0.0, f64::NAN), (f64::NAN, 1.0), (f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, 0.0)] {
             let host = Host::new(&m);
-            assert_eq!(fmi2SetupExperiment(host.c, FMI2_FALSE, 0.0, start, FMI2_TRUE, stop), fmi2Error, "{}: {start}..{stop}", m.id);
+            assert_eq!(host.setup_experiment(None, start, Some(stop)), fmi2Error, "{}: {start}..{stop}", m.id);
             assert!(host.last_error().unwrap().contains("fmi2SetupExperiment"));
             // Still Instantiated: a consistent experiment follows.
             assert_eq!(host.machine_state(), Instantiated);
@@ -771,16 +819,16 @@ fn reset_then_a_full_run_equals_a_fresh_instance() {
                     let _ = host.set_real_vr(v.value_reference, x * 1.01 + 0.001);
                 }
             }
-            host.ok(fmi2SetDebugLogging(host.c, FMI2_TRUE, 0, null()), "logging");
-            host.ok(fmi2Reset(host.c), &format!("fmi2Reset in {state:?}"));
+            host.ok(host.set_debug_logging(true, &[]), "logging");
+            host.ok(host.reset(), &format!("fmi2Reset in {state:?}"));
             assert_eq!(host.machine_state(), Instantiated);
             assert_eq!(host.serialize(), fresh_bytes, "{}: reset from {state:?} differs from a fresh instance", m.id);
             host.init(0.0, Some(1.0));
             assert!(host.run(120, H, 0) == fresh_run, "{}: run after reset from {state:?} differs from a fresh run", m.id);
             // The FMU state from before the reset still restores what it held.
-            host.ok(fmi2SetFMUstate(host.c, s), "restore a pre-reset state");
+            host.ok(host.set_fmu_state(s), "restore a pre-reset state");
             assert_eq!(host.serialize(), s_bytes, "{}: pre-reset state from {state:?}", m.id);
-            host.ok(fmi2FreeFMUstate(host.c, &mut s), "free");
+            host.ok(host.free_fmu_state(&mut s), "free");
         }
     }
 }
@@ -798,12 +846,12 @@ fn string_variables_round_trip() {
                     assert!(host.last_error().unwrap().contains(v.name));
                     continue;
                 }
-                host.ok(fmi2SetupExperiment(host.c, 0, 0.0, 0.0, 0, 0.0), "setup");
-                host.ok(fmi2EnterInitializationMode(host.c), "enter");
+                host.ok(host.setup_experiment(None, 0.0, None), "setup");
+                host.ok(host.enter_initialization_mode(), "enter");
                 let (s, back) = host.get_string_vr(v.value_reference);
                 assert_eq!(s, fmi2OK);
                 assert_eq!(back.as_deref(), Some(text));
-                host.ok(fmi2Reset(host.c), "reset");
+                host.ok(host.reset(), "reset");
             }
         }
     }
@@ -811,9 +859,10 @@ fn string_variables_round_trip() {
 
 /// A serialized state whose envelope is intact (tag, model, length, checksum recomputed)
 /// but whose content is impossible — a NaN or an infinity where a parameter or input
-/// was — is refused as corrupt, and the instance keeps its state. Truth: SPEC.md ("a
-/// corrupt serialized state … gets fmi2Error") and FMI 2.0 §2.1.8 (a deserialized state
-/// must be one the FMU can continue from).
+/// was — is refused as corrupt, and the instance keeps its state. Truth: docs/contract.md,
+/// section "FMU state" (fmi2SetFMUstate checks the content, every Real parameter and input
+/// finite; a state that fails is refused with fmi2Error and the instance is unchanged) and
+/// FMI 2.0 §2.1.8 (a deserialized state must be one the FMU can continue from).
 #[test]
 fn crafted_state_with_non_finite_content_is_refused() {
     use dynamic_stall::state_codec::checksum;
@@ -884,6 +933,7 @@ fn inquiry_functions_any_time() {
     let check = || {
         // SAFETY: both return pointers to static NUL-terminated strings.
         let platform = unsafe { std::ffi::CStr::from_ptr(fmi2GetTypesPlatform()) };
+        // SAFETY: as above.
         let version = unsafe { std::ffi::CStr::from_ptr(fmi2GetVersion()) };
         assert_eq!(platform.to_str().unwrap(), "default");
         assert_eq!(version.to_str().unwrap(), "2.0");
@@ -904,8 +954,7 @@ fn log_all_means_all_messages() {
     for m in models() {
         let host = Host::initialized(&m, 0.0, None);
         for (category, expect_trace) in [("logAll", true), ("logStatusError", false)] {
-            let name = c(category);
-            host.ok(fmi2SetDebugLogging(host.c, FMI2_TRUE, 1, &name.as_ptr()), category);
+            host.ok(host.set_debug_logging(true, &[category]), category);
             host.clear();
             assert_eq!(host.step(host.time() + 1.0, H), fmi2Error);
             assert!(host.last_error().is_some_and(|e| e.contains("currentCommunicationPoint")), "{}: {category}: {:?}", m.id, host.messages());

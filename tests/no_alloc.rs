@@ -5,13 +5,10 @@
 //! Truth: zero — a host calls these millions of times (one instance per blade section),
 //! and an FMU that allocates there costs the host a lock and a cache miss per call.
 
-mod common;
+mod host;
 
-use common::*;
-use dynamic_stall::fmi2::exports::{
-    fmi2DoStep, fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2GetReal, fmi2SetReal, fmi2SetString,
-    fmi2SetupExperiment,
-};
+use host::*;
+use dynamic_stall::fmi2::exports::{fmi2DoStep, fmi2GetReal, fmi2SetReal, fmi2SetString};
 use dynamic_stall::fmi2::types::fmi2Status::{self, fmi2OK};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -35,6 +32,8 @@ fn note_allocation() {
     });
 }
 
+// SAFETY: every call is forwarded unchanged to the System allocator; counting touches only
+// const-initialized thread-locals and never the memory handed out.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         note_allocation();
@@ -117,18 +116,20 @@ fn allocations_over_a_run(
         let sampled_values = [u[0], u[3], u[6]];
         let mut out = [0.0; 3];
         let mut every = [0.0; 10];
-        let (statuses, n) = counted(|| {
+        // SAFETY: fmu.c() is live; every array has the length passed with it (8, 3, 1, 3 and
+        // every_real_output.len() value references, with as many values).
+        let (statuses, n) = counted(|| unsafe {
             let set = if rates == 1 {
-                fmi2SetReal(fmu.c, all_inputs.as_ptr(), 8, u.as_ptr())
+                fmi2SetReal(fmu.c(), all_inputs.as_ptr(), 8, u.as_ptr())
             } else {
-                fmi2SetReal(fmu.c, sampled.as_ptr(), 3, sampled_values.as_ptr())
+                fmi2SetReal(fmu.c(), sampled.as_ptr(), 3, sampled_values.as_ptr())
             };
             // A tunable parameter now and then: fmi2SetReal's parameter path.
-            let tune = if tune_parameter && k % 500 == 250 { fmi2SetReal(fmu.c, tunable.as_ptr(), 1, &1.225) } else { fmi2OK };
-            let step = fmi2DoStep(fmu.c, t, STEP_S, 1);
-            let get = fmi2GetReal(fmu.c, coefficients.as_ptr(), 3, out.as_mut_ptr());
+            let tune = if tune_parameter && k % 500 == 250 { fmi2SetReal(fmu.c(), tunable.as_ptr(), 1, &1.225) } else { fmi2OK };
+            let step = fmi2DoStep(fmu.c(), t, STEP_S, 1);
+            let get = fmi2GetReal(fmu.c(), coefficients.as_ptr(), 3, out.as_mut_ptr());
             let get_all = if k % 100 == 0 {
-                fmi2GetReal(fmu.c, every_real_output.as_ptr(), every_real_output.len(), every.as_mut_ptr())
+                fmi2GetReal(fmu.c(), every_real_output.as_ptr(), every_real_output.len(), every.as_mut_ptr())
             } else {
                 fmi2OK
             };
@@ -150,22 +151,24 @@ const TABLE: i32 = 3;
 
 /// The polar shipped in the FMU's resources (Appendix I at M = 0.3).
 fn shipped_polar() -> CString {
-    CString::new(format!("{}/resources/DynamicStall/naca0012_M0.3.csv", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    CString::new(format!("{}/modelDescription/DynamicStall/resources/naca0012_M0.3.csv", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
 
 /// An instance in StepComplete with the given model, airfoil and rate mode.
-fn initialized(model: i32, airfoil: i32, rates: i32) -> Fmu {
-    let f = Fmu::new();
-    assert_eq!(fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+fn initialized(model: i32, airfoil: i32, rates: i32) -> Host {
+    let f = Host::dynamic_stall();
+    assert_eq!(f.setup_experiment(None, 0.0, None), fmi2OK);
     for (name, value) in [("model", model), ("airfoil", airfoil), ("rates", rates)] {
         assert_eq!(f.set_int(name, value), fmi2OK, "{name} = {value}: {:?}", f.messages());
     }
     if airfoil == TABLE {
         let (vr, path) = (vr("polar_file"), shipped_polar());
-        assert_eq!(fmi2SetString(f.c, &vr, 1, &path.as_ptr()), fmi2OK, "{:?}", f.messages());
+        // SAFETY: f.c() is live; one value reference and one NUL-terminated string (nvr = 1).
+        let st = unsafe { fmi2SetString(f.c(), &vr, 1, &path.as_ptr()) };
+        assert_eq!(st, fmi2OK, "{:?}", f.messages());
     }
-    assert_eq!(fmi2EnterInitializationMode(f.c), fmi2OK, "{:?}", f.messages());
-    assert_eq!(fmi2ExitInitializationMode(f.c), fmi2OK, "{:?}", f.messages());
+    assert_eq!(f.enter_initialization_mode(), fmi2OK, "{:?}", f.messages());
+    assert_eq!(f.exit_initialization_mode(), fmi2OK, "{:?}", f.messages());
     f
 }
 

@@ -5,9 +5,9 @@
 //! instance runs on nor the interleaving of the others may change a single bit. The
 //! speed-up is measured by `scripts/bench` (bench_cabi), never asserted here.
 
-mod common;
+mod host;
 
-use common::*;
+use host::*;
 use dynamic_stall::fmi2::exports::{fmi2DoStep, fmi2GetReal, fmi2SetReal};
 use dynamic_stall::fmi2::types::fmi2Status::fmi2OK;
 
@@ -41,7 +41,7 @@ fn case(i: usize) -> Case {
 
 /// One live instance and the bits of CL, CM, CD after each of its steps.
 struct Running {
-    fmu: Fmu,
+    fmu: Host,
     case: Case,
     time: f64,
     bits: Vec<[u64; 3]>,
@@ -50,7 +50,7 @@ struct Running {
 impl Running {
     fn new(i: usize) -> Self {
         let case = case(i);
-        let fmu = Fmu::initialized(&[], &[("model", case.model), ("rates", case.rates)]);
+        let fmu = Host::dynamic_stall_initialized(&[], &[("model", case.model), ("rates", case.rates)]);
         Running { fmu, case, time: 0.0, bits: Vec::with_capacity(STEPS) }
     }
 
@@ -64,11 +64,17 @@ impl Running {
         } else {
             (["pitch", "plunge", "velocity"].map(vr).to_vec(), vec![u[0], u[3], u[6]])
         };
-        assert_eq!(fmi2SetReal(self.fmu.c, vrs.as_ptr(), vrs.len(), values.as_ptr()), fmi2OK);
-        assert_eq!(fmi2DoStep(self.fmu.c, self.time, STEP_S, 1), fmi2OK, "{:?}", self.fmu.messages());
+        // SAFETY: the component is live; `vrs` and `values` have the same length, passed.
+        let st = unsafe { fmi2SetReal(self.fmu.c(), vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        assert_eq!(st, fmi2OK);
+        // SAFETY: the component is live; no pointer argument.
+        let st = unsafe { fmi2DoStep(self.fmu.c(), self.time, STEP_S, 1) };
+        assert_eq!(st, fmi2OK, "{:?}", self.fmu.messages());
         let out_vrs = ["CL", "CM", "CD"].map(vr);
         let mut out = [0.0; 3];
-        assert_eq!(fmi2GetReal(self.fmu.c, out_vrs.as_ptr(), 3, out.as_mut_ptr()), fmi2OK);
+        // SAFETY: the component is live; 3 value references, 3 writable values.
+        let st = unsafe { fmi2GetReal(self.fmu.c(), out_vrs.as_ptr(), 3, out.as_mut_ptr()) };
+        assert_eq!(st, fmi2OK);
         self.bits.push(out.map(f64::to_bits));
         self.time += STEP_S;
     }

@@ -3,36 +3,27 @@
 //! transcription), so its loops must match airfoil=naca0012; every polar defect is an
 //! fmi2Error that names the file and the line.
 
-mod common;
-use common::*;
-use dynamic_stall::fmi2::exports::*;
+mod host;
+use host::*;
 use dynamic_stall::fmi2::types::fmi2Status::{self, *};
-use std::ffi::CString;
 use std::io::Write;
 
 const H: f64 = 0.00314;
 
 fn shipped_polar() -> String {
-    format!("{}/resources/DynamicStall/naca0012_M0.3.csv", env!("CARGO_MANIFEST_DIR"))
-}
-
-fn set_string(f: &Fmu, name: &str, value: &str) -> fmi2Status {
-    let vr = vr(name);
-    let v = CString::new(value).unwrap();
-    let p = v.as_ptr();
-    fmi2SetString(f.c, &vr, 1, &p)
+    format!("{}/modelDescription/DynamicStall/resources/naca0012_M0.3.csv", env!("CARGO_MANIFEST_DIR"))
 }
 
 /// θ = 15 + 10 cos(kτ) deg, k = 0.1, V = 99 m/s, b = 0.2 m; (CL, CM, CD) over the third cycle.
 fn loop_of(airfoil: i32, model: i32) -> Vec<(f64, f64, f64)> {
-    let f = Fmu::new();
-    assert_eq!(fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+    let f = Host::dynamic_stall();
+    assert_eq!(f.setup_experiment(None, 0.0, None), fmi2OK);
     assert_eq!(f.set_int("airfoil", airfoil), fmi2OK);
     assert_eq!(f.set_int("model", model), fmi2OK);
     assert_eq!(f.set_int("rates", 1), fmi2OK);
-    assert_eq!(set_string(&f, "polar_file", &shipped_polar()), fmi2OK);
-    assert_eq!(fmi2EnterInitializationMode(f.c), fmi2OK, "{:?}", f.messages());
-    assert_eq!(fmi2ExitInitializationMode(f.c), fmi2OK);
+    assert_eq!(f.set_string("polar_file", &shipped_polar()), fmi2OK);
+    assert_eq!(f.enter_initialization_mode(), fmi2OK, "{:?}", f.messages());
+    assert_eq!(f.exit_initialization_mode(), fmi2OK);
     let omega = 0.1 * 99.0 / 0.2;
     let period = 2.0 * std::f64::consts::PI / omega;
     let n = (3.0 * period / H).ceil() as usize;
@@ -45,7 +36,7 @@ fn loop_of(airfoil: i32, model: i32) -> Vec<(f64, f64, f64)> {
         assert_eq!(f.set_real("pitch_rate", -a1 * omega * (omega * t).sin()), fmi2OK);
         assert_eq!(f.set_real("pitch_acceleration", -a1 * omega * omega * (omega * t).cos()), fmi2OK);
         if k >= start {
-            out.push((f.get_real("CL"), f.get_real("CM"), f.get_real("CD")));
+            out.push((f.real("CL"), f.real("CM"), f.real("CD")));
         }
         assert_eq!(f.step(t, H), fmi2OK, "{:?}", f.messages());
     }
@@ -73,10 +64,10 @@ fn init_with_polar(text: Option<&str>, name: &str) -> (fmi2Status, Option<String
     if let Some(t) = text {
         std::fs::File::create(&path).unwrap().write_all(t.as_bytes()).unwrap();
     }
-    let f = Fmu::new();
+    let f = Host::dynamic_stall();
     assert_eq!(f.set_int("airfoil", 3), fmi2OK);
-    assert_eq!(set_string(&f, "polar_file", path.to_str().unwrap()), fmi2OK);
-    let st = fmi2EnterInitializationMode(f.c);
+    assert_eq!(f.set_string("polar_file", path.to_str().unwrap()), fmi2OK);
+    let st = f.enter_initialization_mode();
     (st, f.last_error())
 }
 
@@ -87,7 +78,7 @@ fn polar_defects_are_errors_naming_file_and_line() {
         (None, "missing.csv", "cannot be read"),
         (Some(format!("alpha,cl,cd,cm\n{good_rows}")), "header.csv", "line 1"),
         (Some(format!("# c\nalpha_deg,cl,cd,cm\n0,0,0.01,0\n1,abc,0.01,0\n{good_rows}")), "number.csv", "line 4"),
-        (Some(format!("alpha_deg,cl,cd,cm\n0,0,0.01,0\n1,nan,0.01,0\n")), "finite.csv", "line 3"),
+        (Some("alpha_deg,cl,cd,cm\n0,0,0.01,0\n1,nan,0.01,0\n".into()), "finite.csv", "line 3"),
         (Some("alpha_deg,cl,cd,cm\n0,0,0.01,0\n2,0.2,0.01,0\n1,0.1,0.01,0\n3,0.3,0.01,0\n4,0.4,0.01,0\n".into()), "order.csv", "line 4"),
         (Some("alpha_deg,cl,cd,cm\n0,0,0.01,0\n1,0.1,0.01,0\n".into()), "few.csv", "at least"),
         (Some("alpha_deg,cl,cd,cm\n0,1,0.01,0\n1,1.1,0.01,0\n2,1.2,0.01,0\n3,1.3,0.01,0\n4,1.4,0.01,0\n".into()), "attached.csv", "no attached range"),
@@ -104,23 +95,23 @@ fn polar_defects_are_errors_naming_file_and_line() {
 
 #[test]
 fn a_table_state_restores_into_a_fresh_instance_without_the_file() {
-    let f = Fmu::new();
+    let f = Host::dynamic_stall();
     assert_eq!(f.set_int("airfoil", 3), fmi2OK);
-    assert_eq!(set_string(&f, "polar_file", &shipped_polar()), fmi2OK);
-    assert_eq!(fmi2EnterInitializationMode(f.c), fmi2OK);
-    assert_eq!(fmi2ExitInitializationMode(f.c), fmi2OK);
+    assert_eq!(f.set_string("polar_file", &shipped_polar()), fmi2OK);
+    assert_eq!(f.enter_initialization_mode(), fmi2OK);
+    assert_eq!(f.exit_initialization_mode(), fmi2OK);
     for k in 0..50 {
         assert_eq!(f.set_real("pitch", 0.3 + 0.001 * k as f64), fmi2OK);
         assert_eq!(f.step(k as f64 * H, H), fmi2OK);
     }
     let bytes = f.serialize();
-    let g = Fmu::new();
+    let g = Host::dynamic_stall();
     assert_eq!(g.deserialize(&bytes), fmi2OK, "{:?}", g.messages());
     for k in 50..80 {
         for x in [&f, &g] {
             assert_eq!(x.set_real("pitch", 0.3 - 0.002 * k as f64), fmi2OK);
             assert_eq!(x.step(k as f64 * H, H), fmi2OK);
         }
-        assert_eq!(f.get_real("CL").to_bits(), g.get_real("CL").to_bits());
+        assert_eq!(f.real("CL").to_bits(), g.real("CL").to_bits());
     }
 }

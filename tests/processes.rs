@@ -3,14 +3,13 @@
 //! process (other addresses, other heap) that deserializes the bytes into a fresh
 //! instance and continues; both continuations must agree to the last bit.
 //!
-//! Truth: SPEC.md ("a serialized FMU state restored into a fresh instance continues
-//! bit-for-bit") and FMI 2.0 §2.1.8 (serialized states may be stored and used later,
+//! Truth: docs/contract.md, section "FMU state" (a state restored into an instance in
+//! another process continues bit for bit) and FMI 2.0 §2.1.8 (serialized states may be stored and used later,
 //! by another process).
 
-mod common;
-mod harness;
+mod host;
 
-use harness::*;
+use host::*;
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -2,7 +2,8 @@
 //! functions in random order with random values (NaN, ±Inf, ±1e308, zero and negative
 //! velocities, huge and negative steps, corrupt and crafted FMU states, NULL pointers).
 //!
-//! Properties (truth: SPEC.md Behaviour; FMI 2.0 §2.1.3 status codes, §2.1.8 FMU states):
+//! Properties (truth: docs/contract.md, sections "Behaviour", "Errors and logging" and "FMU
+//! state"; FMI 2.0 §2.1.3 status codes, §2.1.8 FMU states):
 //! 1. nothing crashes and no panic reaches the C boundary (not even a caught one);
 //! 2. fmi2GetReal never returns a non-finite value with fmi2OK or fmi2Warning;
 //! 3. a call that returns fmi2Error leaves the instance exactly as it was (its serialized
@@ -14,15 +15,14 @@
 //! Cases: PROPTEST_CASES per model (default 256 within a 20 s budget per model, 5000 when
 //! DYNAMIC_STALL_FULL=1, as `scripts/test --full` sets); PROPTEST_RNG_SEED replays a run.
 
-mod common;
-mod harness;
+mod host;
 
 use dynamic_stall::fmi2::exports::*;
 use dynamic_stall::fmi2::instance::MachineState;
 use dynamic_stall::fmi2::types::fmi2Status::*;
 use dynamic_stall::fmi2::types::*;
 use dynamic_stall::model::{Causality, VarType, Variable};
-use harness::*;
+use host::*;
 use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
@@ -258,14 +258,15 @@ impl<'a> Run<'a> {
     }
 
     fn c(&self) -> fmi2Component {
-        self.host.c
+        self.host.c()
     }
 
     /// The instance's time if fmi2GetRealStatus answers, else 0.
     fn now(&self) -> f64 {
         let mut t = 0.0;
         if matches!(self.host.machine_state(), MachineState::StepComplete | MachineState::Terminated) {
-            let _ = fmi2GetRealStatus(self.c(), FMI2_LAST_SUCCESSFUL_TIME, &mut t);
+            // SAFETY: the component is live; `t` is one writable Real.
+            let _ = unsafe { fmi2GetRealStatus(self.c(), FMI2_LAST_SUCCESSFUL_TIME, &mut t) };
         }
         t
     }
@@ -294,6 +295,10 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// One operation. Every raw call below passes the live component `c` (or NULL, in
+    /// NullArguments) and arrays of the length passed with them, or NULL where that is
+    /// what is tested (checked and refused by the FMU); strings are NUL-terminated; FMU
+    /// states are NULL or ones this instance made and has not freed (the slots).
     fn apply(&mut self, op: &Op) -> Result<fmi2Status, TestCaseError> {
         let c = self.c();
         Ok(match op {
@@ -315,21 +320,25 @@ impl<'a> Run<'a> {
                     vrs.push(var.value_reference);
                     xs.push(resolve(v, self.scale(var)));
                 }
-                fmi2SetReal(c, vrs.as_ptr(), vrs.len(), xs.as_ptr())
+                // SAFETY: `vrs` and `xs` have vrs.len() elements.
+                unsafe { fmi2SetReal(c, vrs.as_ptr(), vrs.len(), xs.as_ptr()) }
             }
             Op::SetInteger(i, x) => pick(&self.ints, i).map_or(fmi2OK, |v| self.host.set_int_vr(v.value_reference, *x)),
-            Op::SetBoolean(i, x) => pick(&self.bools, i).map_or(fmi2OK, |v| fmi2SetBoolean(c, &v.value_reference, 1, x)),
+            // SAFETY: one value reference, one value (nvr = 1).
+            Op::SetBoolean(i, x) => pick(&self.bools, i).map_or(fmi2OK, |v| unsafe { fmi2SetBoolean(c, &v.value_reference, 1, x) }),
             Op::SetString(i, t) => match pick(&self.strings, i) {
                 Some(v) => match t {
                     Text::Plain(s) => self.host.set_string_vr(v.value_reference, s),
                     Text::InvalidUtf8 => {
                         let bytes = [b'a', 0xc3, 0x28, 0];
                         let p = bytes.as_ptr() as fmi2String;
-                        fmi2SetString(c, &v.value_reference, 1, &p)
+                        // SAFETY: one value reference, one NUL-terminated (not UTF-8) string.
+                        unsafe { fmi2SetString(c, &v.value_reference, 1, &p) }
                     }
                     Text::Null => {
                         let p: fmi2String = null();
-                        fmi2SetString(c, &v.value_reference, 1, &p)
+                        // SAFETY: one value reference, one string that is NULL (refused).
+                        unsafe { fmi2SetString(c, &v.value_reference, 1, &p) }
                     }
                 },
                 None => fmi2OK,
@@ -340,7 +349,8 @@ impl<'a> Run<'a> {
                 }
                 let vrs: Vec<u32> = list.iter().map(|i| pick(&self.reals, i).unwrap().value_reference).collect();
                 let mut xs = vec![f64::NAN; vrs.len()];
-                let s = fmi2GetReal(c, vrs.as_ptr(), vrs.len(), xs.as_mut_ptr());
+                // SAFETY: `vrs` and `xs` have vrs.len() elements.
+                let s = unsafe { fmi2GetReal(c, vrs.as_ptr(), vrs.len(), xs.as_mut_ptr()) };
                 self.check_reals(&vrs, &xs, s)?;
                 s
             }
@@ -359,21 +369,20 @@ impl<'a> Run<'a> {
             Op::UnknownReference(vr, kind) => {
                 let vr = 100_000 + vr % 1_000_000;
                 let (mut x, mut n) = (0.0, 0);
-                match kind {
+                // SAFETY: one value reference and one value each (nvr = 1).
+                unsafe { match kind {
                     0 => fmi2GetReal(c, &vr, 1, &mut x),
                     1 => fmi2SetReal(c, &vr, 1, &x),
                     2 => fmi2GetInteger(c, &vr, 1, &mut n),
                     _ => fmi2SetBoolean(c, &vr, 1, &n),
-                }
+                } }
             }
-            Op::Setup { start, stop } => {
-                fmi2SetupExperiment(c, FMI2_FALSE, 0.0, *start, stop.is_some() as i32, stop.unwrap_or(0.0))
-            }
-            Op::Enter => fmi2EnterInitializationMode(c),
-            Op::Exit => fmi2ExitInitializationMode(c),
+            Op::Setup { start, stop } => self.host.setup_experiment(None, *start, *stop),
+            Op::Enter => self.host.enter_initialization_mode(),
+            Op::Exit => self.host.exit_initialization_mode(),
             Op::Initialize => unreachable!("expanded by step_op"),
-            Op::Terminate => fmi2Terminate(c),
-            Op::Reset => fmi2Reset(c),
+            Op::Terminate => self.host.terminate(),
+            Op::Reset => self.host.reset(),
             Op::Drive(k) => {
                 let t = self.now();
                 let mut status = fmi2OK;
@@ -393,7 +402,7 @@ impl<'a> Run<'a> {
             Op::Save(k) => {
                 let k = *k as usize;
                 let mut s = self.slots[k].as_ref().map_or(null_mut(), |s| s.state);
-                let st = fmi2GetFMUstate(c, &mut s);
+                let st = self.host.get_fmu_state(&mut s);
                 if st == fmi2OK {
                     let bytes = self.host.serialize_state(s);
                     self.slots[k] = Some(Slot { state: s, bytes });
@@ -402,7 +411,7 @@ impl<'a> Run<'a> {
                 st
             }
             Op::Restore(k) => match &self.slots[*k as usize] {
-                Some(s) => fmi2SetFMUstate(c, s.state),
+                Some(s) => self.host.set_fmu_state(s.state),
                 None => fmi2OK,
             },
             Op::Free(k) => match self.slots[*k as usize].take() {
@@ -410,7 +419,7 @@ impl<'a> Run<'a> {
                     if self.last_saved == Some(*k as usize) {
                         self.last_saved = None;
                     }
-                    fmi2FreeFMUstate(c, &mut s.state)
+                    self.host.free_fmu_state(&mut s.state)
                 }
                 None => fmi2OK,
             },
@@ -420,15 +429,14 @@ impl<'a> Run<'a> {
                     if bytes != s.bytes {
                         return Err(fail("a held FMU state serialized differently later".into()));
                     }
-                    let mut copy = null_mut();
-                    let st = fmi2DeSerializeFMUstate(c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut copy);
+                    let (st, mut copy) = self.host.deserialize_state(&bytes);
                     if st != fmi2OK {
                         return Err(fail(format!("its own serialized state refused: {:?}", self.host.last_error())));
                     }
                     if self.host.serialize_state(copy) != s.bytes {
                         return Err(fail("deserialized copy differs".into()));
                     }
-                    fmi2FreeFMUstate(c, &mut copy)
+                    self.host.free_fmu_state(&mut copy)
                 }
                 None => fmi2OK,
             },
@@ -441,13 +449,12 @@ impl<'a> Run<'a> {
                         let sum = dynamic_stall::state_codec::checksum(&bytes[..n - 8]);
                         bytes[n - 8..].copy_from_slice(&sum.to_le_bytes());
                     }
-                    let mut p = null_mut();
-                    let st = fmi2DeSerializeFMUstate(c, bytes.as_ptr() as *const fmi2Byte, n, &mut p);
+                    let (st, mut p) = self.host.deserialize_state(&bytes);
                     if st == fmi2OK {
                         // A mutation the envelope cannot see: setting it must be refused or
                         // give an instance that still obeys every property.
-                        let set = fmi2SetFMUstate(c, p);
-                        fmi2FreeFMUstate(c, &mut p);
+                        let set = self.host.set_fmu_state(p);
+                        self.host.free_fmu_state(&mut p);
                         set
                     } else {
                         st
@@ -458,13 +465,14 @@ impl<'a> Run<'a> {
             Op::InputDerivative(i, order, v) => match pick(&self.inputs, i) {
                 Some(var) => {
                     let x = resolve(v, 1.0);
-                    fmi2SetRealInputDerivatives(c, &var.value_reference, 1, order, &x)
+                    // SAFETY: one value reference, one order, one value (nvr = 1).
+                    unsafe { fmi2SetRealInputDerivatives(c, &var.value_reference, 1, order, &x) }
                 }
                 None => fmi2OK,
             },
             Op::DebugLogging(on, category) => match category {
                 None => {
-                    let st = fmi2SetDebugLogging(c, *on as i32, 0, null());
+                    let st = self.host.set_debug_logging(*on, &[]);
                     if st == fmi2OK {
                         (self.error_switch, self.all_switch) = (*on, *on);
                     }
@@ -473,9 +481,7 @@ impl<'a> Run<'a> {
                 Some(i) => {
                     let names = ["logAll", "logEvents", "logStatusWarning", "logStatusError", "noSuchCategory"];
                     let chosen = names[i.index(names.len())];
-                    let name = self::c(chosen);
-                    let p = name.as_ptr();
-                    let st = fmi2SetDebugLogging(c, *on as i32, 1, &p);
+                    let st = self.host.set_debug_logging(*on, &[chosen]);
                     if st == fmi2OK {
                         let (error, all) = (chosen == "logStatusError", chosen == "logAll");
                         if *on {
@@ -490,22 +496,28 @@ impl<'a> Run<'a> {
             },
             Op::Status(kind) => {
                 let (mut s, mut x, mut b, mut i, mut p) = (fmi2OK, 0.0, 0, 0, null());
-                match kind {
+                // SAFETY: each writes one value to a local of its type.
+                unsafe { match kind {
                     0 => fmi2GetStatus(c, FMI2_DO_STEP_STATUS, &mut s),
                     1 => fmi2GetRealStatus(c, FMI2_LAST_SUCCESSFUL_TIME, &mut x),
                     2 => fmi2GetBooleanStatus(c, FMI2_TERMINATED, &mut b),
                     3 => fmi2GetIntegerStatus(c, 0, &mut i),
                     4 => fmi2GetStringStatus(c, FMI2_PENDING_STATUS, &mut p),
                     _ => fmi2GetStatus(c, 17, &mut s),
-                }
+                } }
             }
-            Op::CancelStep => fmi2CancelStep(c),
+            Op::CancelStep => self.host.cancel_step(),
             Op::Directional => {
                 let (vr, dv, mut out, order) = (1u32, 1.0, 0.0, 1);
-                fmi2GetDirectionalDerivative(c, &vr, 1, &vr, 1, &dv, &mut out)
-                    .max(fmi2GetRealOutputDerivatives(c, &vr, 1, &order, &mut out))
+                // SAFETY: one value reference, order and value each (n = 1).
+                unsafe {
+                    fmi2GetDirectionalDerivative(c, &vr, 1, &vr, 1, &dv, &mut out)
+                        .max(fmi2GetRealOutputDerivatives(c, &vr, 1, &order, &mut out))
+                }
             }
-            Op::NullArguments(k) => match k {
+            // SAFETY: the NULL pointers (n > 0) and the NULL component are checked and refused
+            // by the FMU: what is tested; no other pointer is passed.
+            Op::NullArguments(k) => unsafe { match k {
                 0 => fmi2GetReal(c, null(), 3, null_mut()),
                 1 => fmi2SetReal(c, null(), 2, null()),
                 2 => fmi2GetFMUstate(c, null_mut()),
@@ -514,7 +526,7 @@ impl<'a> Run<'a> {
                 5 => fmi2DeSerializeFMUstate(c, null(), 10, null_mut()),
                 6 => fmi2SetString(c, null(), 1, null()),
                 _ => fmi2DoStep(null_mut(), 0.0, H, 1),
-            },
+            } },
         })
     }
 
@@ -552,7 +564,7 @@ impl<'a> Run<'a> {
             if restore_after_error {
                 if let Some(k) = self.last_saved {
                     let slot = self.slots[k].as_ref().unwrap();
-                    let st = fmi2SetFMUstate(self.c(), slot.state);
+                    let st = self.host.set_fmu_state(slot.state);
                     if st != fmi2OK {
                         return Err(fail(format!("restoring the last good state failed: {:?}", self.host.messages())));
                     }
@@ -578,7 +590,7 @@ impl<'a> Run<'a> {
         for k in 0..3 {
             let Some(slot) = self.slots[k].as_ref() else { continue };
             let bytes = slot.bytes.clone();
-            if fmi2SetFMUstate(self.c(), slot.state) != fmi2OK {
+            if self.host.set_fmu_state(slot.state) != fmi2OK {
                 return Err(fail(format!("held state {k} no longer restores: {:?}", self.host.messages())));
             }
             if self.snapshot() != bytes {
@@ -621,7 +633,7 @@ impl<'a> Run<'a> {
 impl Drop for Run<'_> {
     fn drop(&mut self) {
         for s in self.slots.iter_mut().flatten() {
-            fmi2FreeFMUstate(self.host.c, &mut s.state);
+            self.host.free_fmu_state(&mut s.state);
         }
     }
 }

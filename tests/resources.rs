@@ -5,14 +5,12 @@
 //!
 //! Truth: FMI 2.0 §2.1.5 (fmuResourceLocation is a URI per RFC 3986, may be NULL),
 //! RFC 8089 (file URIs: file:///p, file:/p, file://localhost/p), RFC 3986 §2.1
-//! (percent-encoding, UTF-8 octets), SPEC.md (polar_file: a file name inside resources/).
+//! (percent-encoding, UTF-8 octets), docs/contract.md, section "Variables" (polar_file: a file name inside the FMU's resources/).
 
-mod common;
-mod harness;
+mod host;
 
-use dynamic_stall::fmi2::exports::*;
 use dynamic_stall::fmi2::types::fmi2Status::{self, *};
-use harness::*;
+use host::*;
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
 
@@ -52,23 +50,23 @@ fn resources_dir(tag: &str) -> PathBuf {
 
 /// Instantiates DynamicStall with `location`, selects airfoil = table with `polar_file`,
 /// and enters initialization: the status, and the log.
-fn enter_with(location: Option<&[u8]>, polar_file: &str) -> (fmi2Status, Vec<common::Message>, Vec<common::Message>) {
+fn enter_with(location: Option<&[u8]>, polar_file: &str) -> (fmi2Status, Vec<host::Message>, Vec<host::Message>) {
     let m = model("DynamicStall").unwrap();
     let location = location.map(|l| CString::new(l.to_vec()).unwrap());
     let host = Host::instantiate(&m, location.as_deref(), true).expect("instantiate");
     let at_instantiation = host.messages();
     host.ok(host.set_int_vr(host.var("airfoil").value_reference, 3), "airfoil = table");
     host.ok(host.set_string_vr(host.var("polar_file").value_reference, polar_file), "polar_file");
-    host.ok(fmi2SetupExperiment(host.c, 0, 0.0, 0.0, 0, 0.0), "setup");
-    let status = fmi2EnterInitializationMode(host.c);
+    host.ok(host.setup_experiment(None, 0.0, None), "setup");
+    let status = host.enter_initialization_mode();
     if status == fmi2OK {
-        host.ok(fmi2ExitInitializationMode(host.c), "exit");
+        host.ok(host.exit_initialization_mode(), "exit");
         host.run(50, H, 0);
     }
     (status, at_instantiation, host.messages())
 }
 
-fn warned(msgs: &[common::Message]) -> bool {
+fn warned(msgs: &[host::Message]) -> bool {
     msgs.iter().any(|m| m.0 == fmi2Warning && m.2.contains("fmuResourceLocation"))
 }
 

@@ -2,8 +2,8 @@
 //! the fine-step one, and at second order, since inputs follow their rates within a
 //! step with the next derivative taken from the previous step (kinematics.rs).
 
-mod common;
-use common::*;
+mod host;
+use host::*;
 use dynamic_stall::fmi2::types::fmi2Status::*;
 
 /// The paper's Fig. 4b plunge case (NACA 23010, M = 0.4, k = 0.125, modified model):
@@ -12,7 +12,7 @@ fn cl_max(steps_per_period: usize) -> f64 {
     let (v, b) = (132.0, 0.2);
     let w = 0.125 * v / b;
     let h = 2.0 * std::f64::consts::PI / w / steps_per_period as f64;
-    let f = Fmu::initialized(&[("semichord", b), ("velocity", v)], &[("airfoil", 2), ("rates", 1)]);
+    let f = Host::dynamic_stall_initialized(&[("semichord", b), ("velocity", v)], &[("airfoil", 2), ("rates", 1)]);
     let (theta, amp) = (0.26f64.to_radians(), 0.0866);
     let n = 8 * steps_per_period;
     let mut best = f64::MIN;
@@ -23,7 +23,7 @@ fn cl_max(steps_per_period: usize) -> f64 {
         assert_eq!(f.set_real("plunge_velocity", amp * w * (w * t).sin()), fmi2OK);
         assert_eq!(f.set_real("plunge_acceleration", amp * w * w * (w * t).cos()), fmi2OK);
         if k >= n - steps_per_period {
-            best = best.max(f.get_real("CL"));
+            best = best.max(f.real("CL"));
         }
         assert_eq!(f.step(t, h), fmi2OK);
     }

@@ -2,13 +2,13 @@
 //! give, bit-for-bit, what stepping them one after another gives — also when instances
 //! move from thread to thread between steps.
 //!
-//! Truth: SPEC.md ("many instances, in many threads, run independently") and FMI 2.0
+//! Truth: docs/contract.md, section "Behaviour" (many instances, stepped from different
+//! threads or moving between threads, each give exactly what they give alone) and FMI 2.0
 //! §2.1.5 (canBeInstantiatedOnlyOncePerProcess = false: instances are independent).
 
-mod common;
-mod harness;
+mod host;
 
-use harness::*;
+use host::*;
 
 const INSTANCES: usize = 64;
 const THREADS: usize = 8;
