@@ -9,7 +9,6 @@ C(0) = A3/B3 of Eq. 15; Cm, Cd equal the table).
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import subprocess
 import sys
@@ -17,21 +16,12 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import FMI2_ERROR, REPO, messages_text
+from dynstall import aerodyn2csv
+
+from conftest import FMI2_ERROR, REPO, entry_point, messages_text
 
 AIRFOIL_FILE = REPO / "tests" / "data" / "synthetic_cambered.dat"
-SCRIPT = REPO / "scripts" / "aerodyn2csv.py"
 
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("aerodyn2csv_script", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-aerodyn2csv = load_script()
 
 
 def table_as_written(path=AIRFOIL_FILE):
@@ -74,7 +64,7 @@ def test_alpha_range_and_missing_moment_column(tmp_path):
 
 def test_command_line(tmp_path):
     out = tmp_path / "cli.csv"
-    p = subprocess.run([sys.executable, str(SCRIPT), str(AIRFOIL_FILE), "-o", str(out)],
+    p = subprocess.run([entry_point("dynstall-aerodyn2csv"), str(AIRFOIL_FILE), "-o", str(out)],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() == str(out)
@@ -112,7 +102,7 @@ BAD_FILES = {
 def test_unreadable_files_give_a_clear_error(tmp_path, case):
     edit, words = BAD_FILES[case]
     path = _variant(tmp_path, f"{case}.dat", edit)
-    p = subprocess.run([sys.executable, str(SCRIPT), str(path), "-o", str(tmp_path / "x.csv")],
+    p = subprocess.run([entry_point("dynstall-aerodyn2csv"), str(path), "-o", str(tmp_path / "x.csv")],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 1, (p.stdout, p.stderr)
     assert str(path) in p.stderr, p.stderr

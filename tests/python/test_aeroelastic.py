@@ -1,5 +1,5 @@
 """The aeroelastic case of Laxman & Venkatesan (2007), Section III.B, as a co-simulation of
-target/fmu/DynamicStall.fmu and target/fmu/AirfoilSection.fmu (scripts/dscosim).
+target/fmu/DynamicStall.fmu and target/fmu/AirfoilSection.fmu (dynstall.cosim, python/dynstall/cosim/).
 
 Truths: the monolithic integration of the same equations (src/aeroelastic.rs, one RK4 over
 the combined state, the added-mass loop solved exactly) for the coupling error; the paper's
@@ -16,17 +16,15 @@ from __future__ import annotations
 import math
 import pathlib
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "scripts"))
+from dynstall.cosim import aeroelastic as ae
+from dynstall.cosim import analysis as an
+from dynstall.cosim import paper
 
-from dscosim import aeroelastic as ae  # noqa: E402
-from dscosim import analysis as an  # noqa: E402
-from dscosim import paper  # noqa: E402
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 F = ae.FORCING_HZ  # 22.82 rad/s = 3.632 Hz (the paper rounds it to 3.64)
 T = ae.PERIOD_S
@@ -40,8 +38,7 @@ def built():
         if not (ae.FMU_DIR / fmu).is_file():
             pytest.fail(f"{ae.FMU_DIR / fmu} not found: build with scripts/build-fmu (scripts/test does)")
     # The monolithic cross-check (cargo: quick when up to date).
-    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "aeroelastic-monolithic"], cwd=REPO,
-                   check=True)
+    subprocess.run(ae.MONOLITHIC_BUILD, cwd=REPO, check=True)
 
 
 _cache: dict = {}

@@ -4,7 +4,7 @@ Venkatesan 2007), driven through fmpy.
 Truths: the closed-form natural frequencies √(K/m)/2π of the uncoupled section and the
 paper's 3.74 Hz / 12.72 Hz; the 2×2 eigenproblem (K − ω² M) v = 0, solved here with
 scipy, for a coupled section; the closed-form response to a ramp load; the instance's own
-continuation for FMU states (bit for bit); the SPEC's rules for bad input.
+continuation for FMU states (bit for bit); the rules for bad input of docs/contract.md ("Behaviour", "Errors and logging").
 """
 
 from __future__ import annotations

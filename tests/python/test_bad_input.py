@@ -1,4 +1,4 @@
-"""Bad input, per SPEC's Behaviour section: each gets fmi2Error (or fmi2Warning where the
+"""Bad input, per docs/contract.md ("Behaviour", "Errors and logging"): each gets fmi2Error (or fmi2Warning where the
 value can still be used), a message through the host's logger that names the variable
 and the value, and leaves the instance's last good state intact.
 
@@ -299,7 +299,7 @@ def _instantiate_raw(unzip_dir, md, name, kind=1, guid=None, callbacks=None):
 
 @pytest.mark.parametrize("case", ["wrong_guid", "model_exchange", "empty_name", "no_logger"])
 def test_instantiate_refuses(unzip_dir, model_description, case):
-    from conftest import _collectors
+    from dynstall.fmu import collectors as _collectors
 
     name = f"refused_{case}"
     messages = []
@@ -333,9 +333,8 @@ _CHILD = textwrap.dedent(
     """
     import json, sys
     from ctypes import byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p, POINTER, cast
-    sys.path.insert(0, {tests_dir!r})
     from fmpy import read_model_description
-    from conftest import Instance, status_of
+    from dynstall.fmu import Instance, status_of
     md = read_model_description({unzip_dir!r})
     inst = Instance({unzip_dir!r}, md, name="child")
     inst.initialize({{}})
@@ -354,8 +353,7 @@ _CHILD = textwrap.dedent(
 
 
 def run_child(unzip_dir, body):
-    script = _CHILD.format(tests_dir=str(pathlib.Path(__file__).parent),
-                           unzip_dir=str(unzip_dir), body=body.strip())
+    script = _CHILD.format(unzip_dir=str(unzip_dir), body=body.strip())
     child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                            timeout=120)
     assert child.returncode == 0, (

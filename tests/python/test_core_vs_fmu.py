@@ -91,7 +91,7 @@ def core_run_exe() -> pathlib.Path:
         if not exe.is_file():
             pytest.fail("cargo not on PATH and target/release/core-run not built")
         return exe
-    done = subprocess.run([cargo, "build", "--release", "--quiet", "--bin", "core-run"],
+    done = subprocess.run([cargo, "build", "--release", "--quiet", "-p", "dynamic_stall_tools", "--bin", "core-run"],
                           cwd=REPO, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, f"cargo build --bin core-run failed:\n{done.stderr}"
     return exe

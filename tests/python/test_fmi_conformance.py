@@ -1,8 +1,9 @@
-"""The packaged FMU against the FMI 2.0 standard and against SPEC's interface table.
+"""The packaged FMU against the FMI 2.0 standard and against docs/contract.md ("Variables").
 
 Truths: fmpy's validator and fmu-manipulation-toolbox's checker (both independent of
 this project), the archive layout and the variable table written in
-../shared/SPEC.md (copied below by hand, not read from the FMU), the FMI 2.0 function
+docs/contract.md, sections "Variables" and "Conventions" (copied below by hand, not read
+from the FMU), the FMI 2.0 function
 list of fmi2Functions.h, and fmpy's own life-cycle and simulate_fmu drivers.
 """
 
@@ -21,7 +22,7 @@ from fmpy.validation import validate_fmu
 
 from conftest import REPO, archive_names
 
-# ------------------------------------------------------------- SPEC's tables
+# ------------------------------------------------- docs/contract.md's tables ("Variables")
 
 INPUTS = {  # name: (unit, start)
     "pitch": ("rad", 0.0),
@@ -114,14 +115,14 @@ def test_archive_holds_exactly_the_spec_files(fmu_path):
     assert required <= set(names), f"missing: {required - set(names)}"
     others = set(names) - required
     stray = [n for n in others if not (n.startswith("documentation/") or n.startswith("resources/"))]
-    assert not stray, f"files SPEC does not list: {stray}"
+    assert not stray, f"files docs/contract.md does not list: {stray}"
     with zipfile.ZipFile(fmu_path) as z:
         assert z.testzip() is None
         assert z.read("modelDescription.xml") == (
-            REPO / "modelDescription" / "modelDescription.xml").read_bytes(), (
+            REPO / "modelDescription" / "DynamicStall" / "modelDescription.xml").read_bytes(), (
             "the archive's modelDescription.xml is not the repository's")
         assert z.read("documentation/index.html") == (
-            REPO / "docs" / "fmu" / "DynamicStall.html").read_bytes()
+            REPO / "modelDescription" / "DynamicStall" / "documentation" / "index.html").read_bytes()
         library = REPO / "target" / "release" / "libdynamic_stall.so"
         if library.exists():
             assert z.read("binaries/linux64/DynamicStall.so") == library.read_bytes(), (
@@ -155,13 +156,13 @@ def test_variables_match_spec(model_description):
         v = by_name.get(name)
         assert v is not None, f"input {name} missing"
         assert (v.causality, v.variability, v.type) == ("input", "continuous", "Real"), name
-        assert v.unit == unit, f"{name}: unit {v.unit}, SPEC {unit}"
-        assert float(v.start) == start, f"{name}: start {v.start}, SPEC {start}"
+        assert v.unit == unit, f"{name}: unit {v.unit}, docs/contract.md {unit}"
+        assert float(v.start) == start, f"{name}: start {v.start}, docs/contract.md {start}"
     for name, unit in REAL_OUTPUTS.items():
         v = by_name.get(name)
         assert v is not None, f"output {name} missing"
         assert (v.causality, v.type) == ("output", "Real"), name
-        assert v.unit == unit, f"{name}: unit {v.unit}, SPEC {unit}"
+        assert v.unit == unit, f"{name}: unit {v.unit}, docs/contract.md {unit}"
     for name in BOOLEAN_OUTPUTS:
         v = by_name.get(name)
         assert v is not None and (v.causality, v.type) == ("output", "Boolean"), name
@@ -170,15 +171,15 @@ def test_variables_match_spec(model_description):
         v = by_name.get(name)
         assert v is not None, f"parameter {name} missing"
         assert v.causality == "parameter", name
-        assert v.type == type_, f"{name}: type {v.type}, SPEC {type_}"
+        assert v.type == type_, f"{name}: type {v.type}, docs/contract.md {type_}"
         if unit is not None:
-            assert v.unit == unit, f"{name}: unit {v.unit}, SPEC {unit}"
+            assert v.unit == unit, f"{name}: unit {v.unit}, docs/contract.md {unit}"
         if type_ == "Enumeration":
             items = {i.name: int(i.value) for i in v.declaredType.items}
             assert items == ENUMERATIONS[name], f"{name}: items {items}"
-            assert int(v.start) == items[default], f"{name}: default {v.start}, SPEC {default}"
+            assert int(v.start) == items[default], f"{name}: default {v.start}, docs/contract.md {default}"
         elif type_ == "Real":
-            assert float(v.start) == default, f"{name}: start {v.start}, SPEC {default}"
+            assert float(v.start) == default, f"{name}: start {v.start}, docs/contract.md {default}"
         elif type_ == "Boolean":
             assert (str(v.start).lower() in ("true", "1")) == default, f"{name}: start {v.start}"
         else:

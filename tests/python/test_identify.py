@@ -11,7 +11,6 @@ and 9213 (k = 0.024) is printed (run pytest with -s to see the tables).
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import subprocess
@@ -20,21 +19,11 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO
+from dynstall import identify as ident
+
+from conftest import REPO, entry_point
 
 DATA = REPO / "data" / "mcalister1982"
-SCRIPT = REPO / "scripts" / "identify.py"
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("identify_script", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-ident = load_script()
 
 # Non-default "true" coefficients, 10-25 % away from the paper's (and nonzero where the paper's are 0).
 TRUE = {"lift_a0": 0.36, "lift_a1": 0.25, "lift_r0": 0.23, "lift_r1": 0.16, "lift_e1": -0.06,
@@ -226,7 +215,7 @@ def test_command_line_writes_start_values_fmpy_takes(tmp_path, fmu_path):
 
     out, png = tmp_path / "fit.json", tmp_path / "fit.png"
     loop = f"data={DATA / 'frame9217_cl.csv'},mach=0.29,k=0.098,mean=15,amplitude=10"
-    p = subprocess.run([sys.executable, str(SCRIPT), "--loop", loop, "--fit", "lift_a0,lift_r0",
+    p = subprocess.run([entry_point("dynstall-identify"), "--loop", loop, "--fit", "lift_a0,lift_r0",
                         "--predict", f"data={DATA / 'frame9214_cl.csv'},mach=0.292,k=0.049,mean=15,amplitude=10",
                         "--steps-per-cycle", "120", "--max-nfev", "15", "--json", str(out), "--plot", str(png),
                         "--fmu", str(fmu_path)], capture_output=True, text=True, timeout=300)
@@ -241,9 +230,11 @@ def test_command_line_writes_start_values_fmpy_takes(tmp_path, fmu_path):
     res = simulate_fmu(str(fmu_path), stop_time=t[-1], output_interval=t[1] - t[0], input=signal,
                        start_values={**values, "velocity": 0.29 * 330}, output=["CL"])
     assert np.all(np.isfinite(res["CL"])) and res["CL"].max() > 1.0
-    bad = subprocess.run([sys.executable, str(SCRIPT), "--loop", f"data={DATA / 'frame9217_cl.csv'},mach=0.29"],
+    bad = subprocess.run([entry_point("dynstall-identify"), "--loop", f"data={DATA / 'frame9217_cl.csv'},mach=0.29"],
                          capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 1 and "`k` not given" in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+    # an argument error: exit 2, one line naming the argument
+    assert bad.returncode == 2 and "`k` not given" in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1 and "--loop" in bad.stderr, bad.stderr
 
 
 @pytest.mark.parametrize("text, words", [

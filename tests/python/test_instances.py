@@ -1,4 +1,4 @@
-"""Instances share no mutable state (SPEC, Behaviour).
+"""Instances share no mutable state (docs/contract.md, "Behaviour").
 
 Truth: each configuration run alone (a solo run, its instance freed before the next is
 made). Two or more instances with different parameters, made from one unzip folder in

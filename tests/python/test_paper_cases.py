@@ -14,7 +14,8 @@ Truths:
 - the measured loops: data/mcalister1982 (McAlister et al. 1982, NASA TM-84245).
 
 The cases and the readings of the paper (τ = V0·t/b in pulsating flow, ...) are in
-validation_cases.py; plots and tables: scripts/validate → docs/validation/.
+dynstall.cases (python/dynstall/cases.py); plots and tables: scripts/validate →
+modelDescription/DynamicStall/documentation/validation_*.png and docs/validation/.
 The CI runs use the paper's step (0.00314 s, rounded to divide the period); the
 convergence check with the communication step is marked `full`.
 """
@@ -26,8 +27,9 @@ import zipfile
 import numpy as np
 import pytest
 
-import conftest
-import validation_cases as vc
+from dynstall import motion
+from dynstall.fmu import FMI2_WARNING
+from dynstall import cases as vc
 
 CLOSURE_TOLERANCE = 1e-6
 MODELS = ("modified", "petot")
@@ -165,10 +167,10 @@ def test_fig4_naca23010_stays_attached(fmu, key, model):
     inst = fmu.instance({"model": model, "rates": "inputs", **case.params}, case.motion.values(0.0))
     try:
         n = vc.steps_per_cycle_for(case, None)
-        run = conftest.run_motion(inst, case.motion, case.period_s / n, n_steps=n * 3,
+        run = motion.run_motion(inst, case.motion, case.period_s / n, n_steps=n * 3,
                                   outputs=["CL", "alpha_eff"])
         stalled = inst.get("stalled")
-        warnings = inst.texts(min_status=conftest.FMI2_WARNING)
+        warnings = inst.texts(min_status=FMI2_WARNING)
     finally:
         inst.free()
     limit = {"naca23010_pitch": 0.06 + 5.05, "naca23010_plunge": 0.26 + 3.10}[key]
@@ -234,7 +236,9 @@ def test_loops_converge_with_the_communication_step(fmu, key):
 
 def test_fmu_documentation_shows_the_validation_figures(fmu_path):
     """documentation/index.html of the packaged FMU has a Validation section whose
-    figures are in the archive, next to it (scripts/build-fmu packages docs/fmu/DynamicStall/)."""
+    figures are in the archive, next to it, and are the repository's, stored once in
+    modelDescription/DynamicStall/documentation/ (scripts/validate writes them there,
+    scripts/build-fmu packages the folder)."""
     with zipfile.ZipFile(fmu_path) as z:
         names = set(z.namelist())
         html = z.read("documentation/index.html").decode("utf-8")
@@ -244,4 +248,4 @@ def test_fmu_documentation_shows_the_validation_figures(fmu_path):
     assert len(images) >= 9, images
     for image in images:
         assert f"documentation/{image}" in names, f"{image} is linked but not in the FMU"
-        assert (vc.REPO / "docs" / "validation" / image.removeprefix("validation_")).is_file(), image
+        assert (vc.REPO / "modelDescription" / "DynamicStall" / "documentation" / image).is_file(), image

@@ -28,7 +28,7 @@ DEG = math.pi / 180.0
 
 
 def closed_form(t, motion: Motion, semichord, span, air_density):
-    """Eqs. 22–23 at the times t (arrays), and the coefficients per SPEC."""
+    """Eqs. 22–23 at the times t (arrays), and the coefficients per docs/contract.md ("Conventions")."""
     theta = np.array([motion.pitch(x) for x in t])
     theta_dot = np.array([motion.pitch_rate(x) for x in t])
     theta_ddot = np.array([motion.pitch_acceleration(x) for x in t])

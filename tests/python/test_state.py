@@ -111,9 +111,9 @@ def test_serialized_state_restored_in_new_instance(new_instance, case):
 _CHILD = textwrap.dedent(
     """
     import json, math, sys
-    sys.path.insert(0, {tests_dir!r})
     from fmpy import read_model_description
-    from conftest import Instance, harmonic_pitch, run_motion
+    from dynstall.fmu import Instance
+    from dynstall.motion import harmonic_pitch, run_motion
     md = read_model_description({unzip_dir!r})
     inst = Instance({unzip_dir!r}, md, name="child")
     inst.initialize({params!r})
@@ -148,7 +148,7 @@ def test_serialized_state_restored_in_another_process(new_instance, unzip_dir, t
     blob_path = tmp_path / "state.bin"
     blob_path.write_bytes(blob)
     script = _CHILD.format(
-        tests_dir=str(pathlib.Path(__file__).parent), unzip_dir=str(unzip_dir),
+        unzip_dir=str(unzip_dir),
         params=params, blob_path=str(blob_path), t_saved=t_saved, omega=OMEGA,
         step=STEP, n_after=43, outputs=STATE_OUTPUTS, rates=rates,
     )

@@ -5,7 +5,7 @@ Truth: Theodorsen's lift for harmonic pitch about the quarter chord (a = −1/2)
 (positive down), noncirculatory + circulatory, with C(k) = H1⁽²⁾/(H1⁽²⁾ + iH0⁽²⁾) from
 scipy's Hankel functions and the circulatory slope 2π replaced by the model's own
 ∂CzL/∂θ at the Mach number of the run (Appendix I, Eq. A1: p0 = 0.1(1 − M⁸)/√(1 − M²)
-per degree). Written out in validation_cases.theodorsen_cl, independently of the FMU.
+per degree). Written out in dynstall.cases.theodorsen_cl, independently of the FMU.
 
 The runs: NACA 0012 at M = 0.05 (mach_from_velocity = false), V = 50 m/s, b = 0.2 m,
 θ = 1° cos ωt or ḣ/V = 1° cos ωt, k = ωb/V = 0.05, 0.1, 0.2, 0.5, 1, rates = inputs with
@@ -32,7 +32,7 @@ import math
 import numpy as np
 import pytest
 
-import validation_cases as vc
+from dynstall import cases as vc
 
 MODELS = ("modified", "petot")
 MOTIONS = ("pitch", "plunge")

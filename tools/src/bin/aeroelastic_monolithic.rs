@@ -1,122 +1,113 @@
 //! `aeroelastic-monolithic`: the paper's aeroelastic case (Section III.B) integrated as one
 //! system (`dynamic_stall::aeroelastic`), the cross-check of the FMU co-simulation.
 //! Writes a CSV time series, or with `--benettin` the largest Lyapunov exponent as JSON.
+//! `aeroelastic-monolithic --help` lists every option with its default and unit.
 
 use std::fmt::Write as _;
 use std::io::{self, BufWriter, Write};
 use std::process::ExitCode;
 
+use std::path::PathBuf;
+
+use clap::Parser;
 use dynamic_stall::aero::ModelKind;
 use dynamic_stall::aeroelastic::{benettin, simulate, Aeroelastic, BenettinSettings, DivergenceBounds};
 use dynamic_stall::typical_section::SectionState;
+use dynamic_stall_tools::cli::{self, count, finite, non_negative, positive, ModelName};
 
-const USAGE: &str = "\
-usage: aeroelastic-monolithic [options]
-  --model M            quasi_steady | petot | modified (default modified)
-  --cg-offset X        centre of mass aft of the elastic axis, fraction of chord (default 0)
-  --duration S         simulated time, s (default 20)
-  --step S             output step, s (default 0.00314, the paper's)
-  --max-step S         largest RK4 substep, s (default: the step)
-  --plain-rk4          no substeps for RK4 stability (the paper's fixed-step RK4)
-  --plunge-start M     h(0), m (default 0)      --twist-start RAD   phi(0), rad (default 0)
-  --plunge-damping C   N.s/m (default 0)        --twist-damping C   N.m.s/rad (default 0)
-  --out FILE           CSV file (default: standard output)
-  --every N            write every N-th sample (default 1)
-  --summary FILE       JSON summary of the run (steps, substeps, divergence)
-  --benettin           largest Lyapunov exponent (Benettin) as JSON on standard output:
-     --transient S     discarded time before averaging (default 20)
-     --averaging S     averaging time (default 100)
-     --renorm-steps N  steps between renormalizations (default 10)
-     --d0 D            weighted distance of the neighbour (default 1e-7)
-     --blocks N        sub-estimates for the spread (default 5)
-CSV columns: t,h,hd,hdd,phi,phid,phidd,CL,CM (SI: m, m/s, m/s2, rad, rad/s, rad/s2).
-";
-
+/// The paper's aeroelastic case (Section III.B) integrated as one system: the typical
+/// section of Eq. 24 and the aerodynamic model, RK4 with substeps.
+///
+/// Writes a CSV time series (columns t,h,hd,hdd,phi,phid,phidd,CL,CM in m, m/s, m/s2, rad,
+/// rad/s, rad/s2), or with --benettin the largest Lyapunov exponent as JSON on standard
+/// output. Exit codes: 0 done; 2 a bad argument (nothing run); 1 the run failed, or diverged
+/// while nothing records it (a divergence is recorded, and the exit code is 0, with
+/// --summary or --benettin: their JSON gives diverged_at_s and diverged_reason).
+#[derive(Parser, Debug)]
+#[command(name = "aeroelastic-monolithic", version)]
 struct Options {
-    model: ModelKind,
+    /// Aerodynamic model
+    #[arg(long, value_enum, default_value_t = ModelName::Modified)]
+    model: ModelName,
+    /// Centre of mass aft of the elastic axis, fraction of chord (|x| below the positive-definite limit, 0.2877 for the paper's section)
+    #[arg(long, value_name = "X", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
     cg_offset: f64,
+    /// Simulated time, s (> 0)
+    #[arg(long, value_name = "S", default_value_t = 20.0, value_parser = positive, allow_negative_numbers = true)]
     duration: f64,
+    /// Output step, s (> 0; the paper's RK4 step)
+    #[arg(long, value_name = "S", default_value_t = 0.00314, value_parser = positive, allow_negative_numbers = true)]
     step: f64,
+    /// Largest RK4 substep, s (> 0) [default: the step]
+    #[arg(long, value_name = "S", value_parser = positive, allow_negative_numbers = true)]
     max_step: Option<f64>,
+    /// No substeps for RK4 stability (the paper's fixed-step RK4)
+    #[arg(long)]
     plain_rk4: bool,
+    /// Initial plunge h(0), m
+    #[arg(long, value_name = "M", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
     plunge_start: f64,
+    /// Initial twist phi(0), rad
+    #[arg(long, value_name = "RAD", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
     twist_start: f64,
+    /// Plunge damping, N.s/m
+    #[arg(long, value_name = "C", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
     plunge_damping: f64,
+    /// Twist damping, N.m.s/rad
+    #[arg(long, value_name = "C", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
     twist_damping: f64,
-    out: Option<String>,
+    /// CSV file [default: standard output]
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Write every N-th sample (>= 1)
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = count, allow_negative_numbers = true)]
     every: usize,
-    summary: Option<String>,
+    /// JSON summary of the run (steps, substeps, divergence) [default: none]
+    #[arg(long, value_name = "FILE")]
+    summary: Option<PathBuf>,
+    /// Largest Lyapunov exponent (Benettin) as JSON on standard output, instead of the CSV
+    #[arg(long)]
     benettin: bool,
+    /// With --benettin: discarded time before averaging, s (>= 0)
+    #[arg(long, value_name = "S", default_value_t = 20.0, value_parser = non_negative, allow_negative_numbers = true)]
     transient: f64,
+    /// With --benettin: averaging time, s (> 0)
+    #[arg(long, value_name = "S", default_value_t = 100.0, value_parser = positive, allow_negative_numbers = true)]
     averaging: f64,
+    /// With --benettin: steps between renormalizations (>= 1)
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = count, allow_negative_numbers = true)]
     renorm_steps: usize,
+    /// With --benettin: weighted distance of the neighbour (> 0, dimensionless)
+    #[arg(long, value_name = "D", default_value_t = 1e-7, value_parser = positive, allow_negative_numbers = true)]
     d0: f64,
+    /// With --benettin: sub-estimates for the spread (>= 1)
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = count, allow_negative_numbers = true)]
     blocks: usize,
 }
 
-fn parse() -> Result<Options, String> {
-    let mut o = Options {
-        model: ModelKind::Modified,
-        cg_offset: 0.0,
-        duration: 20.0,
-        step: 0.00314,
-        max_step: None,
-        plain_rk4: false,
-        plunge_start: 0.0,
-        twist_start: 0.0,
-        plunge_damping: 0.0,
-        twist_damping: 0.0,
-        out: None,
-        every: 1,
-        summary: None,
-        benettin: false,
-        transient: 20.0,
-        averaging: 100.0,
-        renorm_steps: 10,
-        d0: 1e-7,
-        blocks: 5,
-    };
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
-        let number = |name: &str, s: String| -> Result<f64, String> {
-            s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("{name} {s}: not a number"))
-        };
-        match a.as_str() {
-            "-h" | "--help" => return Err(String::new()),
-            "--model" => {
-                o.model = match value(&a)?.as_str() {
-                    "quasi_steady" => ModelKind::QuasiSteady,
-                    "petot" => ModelKind::Petot,
-                    "modified" => ModelKind::Modified,
-                    m => return Err(format!("--model {m}: one of quasi_steady, petot, modified")),
-                }
-            }
-            "--cg-offset" => o.cg_offset = number(&a, value(&a)?)?,
-            "--duration" => o.duration = number(&a, value(&a)?)?,
-            "--step" => o.step = number(&a, value(&a)?)?,
-            "--max-step" => o.max_step = Some(number(&a, value(&a)?)?),
-            "--plain-rk4" => o.plain_rk4 = true,
-            "--plunge-start" => o.plunge_start = number(&a, value(&a)?)?,
-            "--twist-start" => o.twist_start = number(&a, value(&a)?)?,
-            "--plunge-damping" => o.plunge_damping = number(&a, value(&a)?)?,
-            "--twist-damping" => o.twist_damping = number(&a, value(&a)?)?,
-            "--out" => o.out = Some(value(&a)?),
-            "--every" => o.every = number(&a, value(&a)?)?.max(1.0) as usize,
-            "--summary" => o.summary = Some(value(&a)?),
-            "--benettin" => o.benettin = true,
-            "--transient" => o.transient = number(&a, value(&a)?)?,
-            "--averaging" => o.averaging = number(&a, value(&a)?)?,
-            "--renorm-steps" => o.renorm_steps = number(&a, value(&a)?)?.max(1.0) as usize,
-            "--d0" => o.d0 = number(&a, value(&a)?)?,
-            "--blocks" => o.blocks = number(&a, value(&a)?)?.max(1.0) as usize,
-            _ => return Err(format!("unknown argument {a}")),
+impl Options {
+    fn model_kind(&self) -> ModelKind {
+        match self.model {
+            ModelName::QuasiSteady => ModelKind::QuasiSteady,
+            ModelName::Petot => ModelKind::Petot,
+            ModelName::Modified => ModelKind::Modified,
         }
     }
-    if !(o.step > 0.0 && o.duration >= 0.0) {
-        return Err("--step must be > 0 and --duration >= 0".into());
+
+    /// The system of the command line, checked before any work: an invalid parameter is a
+    /// bad argument (exit 2), never reported as a divergence.
+    fn system(&self) -> Result<Aeroelastic, String> {
+        let mut sys = Aeroelastic::paper(self.model_kind(), self.cg_offset);
+        sys.max_step_s = self.max_step.unwrap_or(self.step);
+        sys.stability_substeps = !self.plain_rk4;
+        sys.section.plunge_damping_nspm = self.plunge_damping;
+        sys.section.twist_damping_nmsprad = self.twist_damping;
+        sys.section
+            .validate()
+            .map_err(|e| format!("invalid value '{}' for '--cg-offset <X>': {}", self.cg_offset, e.0))?;
+        sys.aero.validate().map_err(|e| format!("the aerodynamic parameters of --model {}: {}", self.model.as_str(), e.0))?;
+        Ok(sys)
     }
-    Ok(o)
 }
 
 fn json_number(x: f64) -> String {
@@ -150,14 +141,8 @@ fn diverged_json(d: &Option<(f64, String)>) -> (String, String) {
     }
 }
 
-fn run(o: &Options) -> Result<(), String> {
-    let mut sys = Aeroelastic::paper(o.model, o.cg_offset);
-    sys.max_step_s = o.max_step.unwrap_or(o.step);
-    sys.stability_substeps = !o.plain_rk4;
-    sys.section.plunge_damping_nspm = o.plunge_damping;
-    sys.section.twist_damping_nmsprad = o.twist_damping;
-    sys.section.validate().map_err(|e| e.0)?;
-    sys.aero.validate().map_err(|e| e.0)?;
+/// Runs the case; `Err` when it failed or diverged with nothing to record the divergence.
+fn run(o: &Options, sys: &Aeroelastic) -> Result<(), String> {
     let x0 = Aeroelastic::initial(SectionState::new(o.plunge_start, 0.0, o.twist_start, 0.0));
     if o.benettin {
         let settings = BenettinSettings {
@@ -169,7 +154,7 @@ fn run(o: &Options) -> Result<(), String> {
             blocks: o.blocks,
             displaced: 2,
         };
-        let b = benettin(&sys, x0, &settings);
+        let b = benettin(sys, x0, &settings);
         let blocks: Vec<String> = b.block_exponents_per_s.iter().map(|x| json_number(*x)).collect();
         let (dt, dw) = diverged_json(&b.diverged);
         println!(
@@ -183,10 +168,13 @@ fn run(o: &Options) -> Result<(), String> {
             json_number(o.d0),
             json_number(o.step)
         );
+        if let Some((t, why)) = &b.diverged {
+            eprintln!("aeroelastic-monolithic: diverged at t = {t} s: {why} (recorded in the JSON)");
+        }
         return Ok(());
     }
     let sink: Box<dyn Write> = match &o.out {
-        Some(path) => Box::new(std::fs::File::create(path).map_err(|e| format!("{path}: {e}"))?),
+        Some(path) => Box::new(std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?),
         None => Box::new(io::stdout().lock()),
     };
     let mut w = BufWriter::new(sink);
@@ -194,8 +182,8 @@ fn run(o: &Options) -> Result<(), String> {
     let _ = writeln!(w, "t,h,hd,hdd,phi,phid,phidd,CL,CM");
     let n = (o.duration / o.step).round() as usize;
     let mut k = 0usize;
-    let outcome = simulate(&sys, x0, o.step, n, DivergenceBounds::default(), |s| {
-        if k % o.every == 0 && io_error.is_none() {
+    let outcome = simulate(sys, x0, o.step, n, DivergenceBounds::default(), |s| {
+        if k.is_multiple_of(o.every) && io_error.is_none() {
             let x = &s.state;
             if let Err(e) = writeln!(
                 w,
@@ -211,9 +199,6 @@ fn run(o: &Options) -> Result<(), String> {
     if let Some(e) = io_error {
         return Err(format!("writing the CSV: {e}"));
     }
-    if let Some((t, why)) = &outcome.diverged {
-        eprintln!("aeroelastic-monolithic: diverged at t = {t} s: {why}");
-    }
     if let Some(path) = &o.summary {
         let (dt, dw) = diverged_json(&outcome.diverged);
         let text = format!(
@@ -225,28 +210,23 @@ fn run(o: &Options) -> Result<(), String> {
             json_number(sys.max_step_s),
             o.plain_rk4
         );
-        std::fs::write(path, text).map_err(|e| format!("{path}: {e}"))?;
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some((t, why)) = &outcome.diverged {
+        let message = format!("aeroelastic-monolithic: diverged at t = {t} s: {why}");
+        if o.summary.is_none() {
+            return Err(message);
+        }
+        eprintln!("{message} (recorded in the summary)");
     }
     Ok(())
 }
 
 fn main() -> ExitCode {
-    let o = match parse() {
-        Ok(o) => o,
-        Err(msg) if msg.is_empty() => {
-            print!("{USAGE}");
-            return ExitCode::SUCCESS;
-        }
-        Err(msg) => {
-            eprintln!("aeroelastic-monolithic: {msg}\n{USAGE}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(&o) {
+    let o: Options = cli::parse();
+    let sys = o.system().unwrap_or_else(|e| cli::usage_error(e));
+    match run(&o, &sys) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(msg) => {
-            eprintln!("aeroelastic-monolithic: {msg}");
-            ExitCode::FAILURE
-        }
+        Err(msg) => cli::run_failed(msg),
     }
 }

@@ -2,51 +2,69 @@
 //! a host does, and times fmi2SetReal + fmi2DoStep + fmi2GetReal, instantiate + free,
 //! memory per live instance and the parallel speed-up; medians and min–max, JSON out.
 //!
-//! It shares no code with the library: it sees only the `.so` and `modelDescription.xml`.
+//! It shares only the FMI 2.0 C types (`dynamic_stall::fmi2::types`) with the library:
+//! it sees the FMU through the `.so` and `modelDescription.xml`, as a host does.
 //! Per-call times are thread CPU time (the machine is shared), the speed-up wall time.
 //!
 //! ```text
 //! bench_cabi [--fmu PATH]... [--repeats N] [--sample-ms MS] [--json FILE] [--quick]
-//! bench_cabi --callgrind-steps N [--model M] [--case C] [--fmu PATH]
+//! bench_cabi --callgrind-steps N [--model M] [--case C] [--rates R] [--fmu PATH]
 //! ```
 //! `--fmu` is a `.fmu` (unzipped under `target/bench/`), an unzipped FMU folder, or a
-//! `.so` (with `--model-description XML`, default `modelDescription/modelDescription.xml`);
-//! default `target/fmu/DynamicStall.fmu`. Several `--fmu` compare builds side by side:
-//! their step samples are interleaved in one run, and the JSON rows carry each one's label.
+//! `.so` (with `--model-description XML`, default
+//! `modelDescription/DynamicStall/modelDescription.xml`); default
+//! `target/fmu/DynamicStall.fmu`. Several `--fmu` compare builds side by side: their step
+//! samples are interleaved in one run, and the JSON rows carry each one's label.
 //! `--callgrind-steps` runs only the stepping loop (`callgrind_loop`, for
 //! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*callgrind_loop*'`).
+//! `bench_cabi --help` lists every option with its default and unit.
+//!
+//! `unsafe` is confined to the calls across the C ABI (dlopen/dlsym, the FMU's functions,
+//! libc's clocks and allocator), each block with the condition it relies on.
 
 use std::ffi::{c_void, CStr, CString};
-use std::os::raw::{c_char, c_int, c_uint};
+use std::os::raw::c_int;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use clap::Parser;
+use dynamic_stall::fmi2::types::{
+    fmi2Boolean, fmi2CallbackFunctions, fmi2Component, fmi2ComponentEnvironment, fmi2Integer, fmi2Real, fmi2Status,
+    fmi2String, fmi2ValueReference, FMI2_CO_SIMULATION, FMI2_FALSE, FMI2_TRUE,
+};
+use dynamic_stall_tools::cli::{self, count, ModelName, RatesName};
+
 // ------------------------------------------------------------------ the FMI 2.0 C types
+//
+// The types of the FMI 2.0 headers come from the FMU crate (`dynamic_stall::fmi2::types`);
+// the function pointer types of the calls below (fmi2FunctionTypes.h's `fmi2...TYPE`) are
+// not among them and are written out in `Api`, in terms of those types.
 
-type Component = *mut c_void;
-type Status = c_int;
-type ValueReference = c_uint;
-const FMI2_OK: Status = 0;
-const FMI2_CO_SIMULATION: c_int = 1;
+/// The variadic fmi2CallbackLogger function type (the `Option`'s content).
+type LoggerFn = unsafe extern "C" fn(
+    fmi2ComponentEnvironment,
+    fmi2String,
+    fmi2Status,
+    fmi2String,
+    fmi2String,
+    ...
+);
 
-/// fmi2CallbackLogger is variadic; ours reads only the fixed arguments (see `logger`).
-type LoggerFn = unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char, ...);
-
-#[repr(C)]
-struct CallbackFunctions {
-    logger: Option<LoggerFn>,
-    allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
-    free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
-    step_finished: Option<unsafe extern "C" fn(*mut c_void, Status)>,
-    component_environment: *mut c_void,
-}
+const FMI2_OK: fmi2Status = fmi2Status::fmi2OK;
 
 /// Prints what the FMU logs (the benchmark enables no debug logging: only warnings
 /// and errors arrive). Declared without the variadic tail: on the C ABI a
 /// non-variadic callee receives the fixed arguments unchanged; the FMU escapes '%'.
-unsafe extern "C" fn logger(_env: *mut c_void, name: *const c_char, status: Status, category: *const c_char, message: *const c_char) {
-    let text = |p: *const c_char| if p.is_null() { "".into() } else { CStr::from_ptr(p).to_string_lossy() };
-    eprintln!("bench_cabi: FMU {} [{}] status {status}: {}", text(name), text(category), text(message));
+unsafe extern "C" fn logger(
+    _env: fmi2ComponentEnvironment,
+    name: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    message: fmi2String,
+) {
+    // SAFETY: the FMU passes NUL-terminated strings (or null) that live during the call.
+    let text = |p: fmi2String| if p.is_null() { "".into() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy() };
+    eprintln!("bench_cabi: FMU {} [{}] {status:?}: {}", text(name), text(category), text(message));
 }
 
 unsafe extern "C" fn allocate(n: usize, size: usize) -> *mut c_void {
@@ -57,11 +75,11 @@ unsafe extern "C" fn free(p: *mut c_void) {
     libc::free(p)
 }
 
-static CALLBACKS: SyncCallbacks = SyncCallbacks(CallbackFunctions {
+static CALLBACKS: SyncCallbacks = SyncCallbacks(fmi2CallbackFunctions {
     // SAFETY: the same fixed arguments; no variadic argument is read (see `logger`).
     logger: Some(unsafe {
         std::mem::transmute::<
-            unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char),
+            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String),
             LoggerFn,
         >(logger)
     }),
@@ -71,25 +89,40 @@ static CALLBACKS: SyncCallbacks = SyncCallbacks(CallbackFunctions {
     component_environment: std::ptr::null_mut(),
 });
 
-struct SyncCallbacks(CallbackFunctions);
+struct SyncCallbacks(fmi2CallbackFunctions);
 // SAFETY: read-only after construction; the environment pointer is null.
 unsafe impl Sync for SyncCallbacks {}
 
-/// The exported functions the benchmark calls.
+/// The exported functions the benchmark calls (fmi2FunctionTypes.h: fmi2InstantiateTYPE, …).
 #[derive(Clone, Copy)]
 struct Api {
-    instantiate: unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int) -> Component,
-    free_instance: unsafe extern "C" fn(Component),
-    setup_experiment: unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
-    enter_initialization_mode: unsafe extern "C" fn(Component) -> Status,
-    exit_initialization_mode: unsafe extern "C" fn(Component) -> Status,
-    terminate: unsafe extern "C" fn(Component) -> Status,
-    set_real: unsafe extern "C" fn(Component, *const ValueReference, usize, *const f64) -> Status,
-    get_real: unsafe extern "C" fn(Component, *const ValueReference, usize, *mut f64) -> Status,
-    set_integer: unsafe extern "C" fn(Component, *const ValueReference, usize, *const c_int) -> Status,
-    get_integer: unsafe extern "C" fn(Component, *const ValueReference, usize, *mut c_int) -> Status,
-    do_step: unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
+    instantiate: unsafe extern "C" fn(
+        fmi2String,
+        fmi2Type,
+        fmi2String,
+        fmi2String,
+        *const fmi2CallbackFunctions,
+        fmi2Boolean,
+        fmi2Boolean,
+    ) -> fmi2Component,
+    free_instance: unsafe extern "C" fn(fmi2Component),
+    setup_experiment:
+        unsafe extern "C" fn(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real) -> fmi2Status,
+    enter_initialization_mode: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    exit_initialization_mode: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    terminate: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    set_real: unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Real) -> fmi2Status,
+    get_real: unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Real) -> fmi2Status,
+    set_integer:
+        unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *const fmi2Integer) -> fmi2Status,
+    get_integer: unsafe extern "C" fn(fmi2Component, *const fmi2ValueReference, usize, *mut fmi2Integer) -> fmi2Status,
+    do_step: unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status,
 }
+
+/// fmi2Type: the `fmuType` argument of fmi2Instantiate (an int-sized C enum; the
+/// values are `FMI2_MODEL_EXCHANGE`, `FMI2_CO_SIMULATION` of the FMU crate's types).
+#[allow(non_camel_case_types)] // the name of the FMI 2.0 header
+type fmi2Type = c_int;
 
 /// One loaded FMU binary with what the model description says about it.
 struct Fmu {
@@ -103,16 +136,17 @@ struct Fmu {
 /// The value references the benchmark uses, looked up by name in the model description.
 #[derive(Clone, Copy)]
 struct Vrs {
-    inputs: [ValueReference; 8],
-    sampled_inputs: [ValueReference; 3],
-    outputs: [ValueReference; 3],
-    model: ValueReference,
-    rates: ValueReference,
-    substeps: ValueReference,
+    inputs: [fmi2ValueReference; 8],
+    sampled_inputs: [fmi2ValueReference; 3],
+    outputs: [fmi2ValueReference; 3],
+    model: fmi2ValueReference,
+    rates: fmi2ValueReference,
+    substeps: fmi2ValueReference,
 }
 
+/// A failed run: `error: bench_cabi: {msg}`, exit code 1.
 fn fail(msg: impl std::fmt::Display) -> ! {
-    eprintln!("bench_cabi: {msg}");
+    cli::run_failed(format!("bench_cabi: {msg}"));
     std::process::exit(1)
 }
 
@@ -140,8 +174,11 @@ fn start_tags<'a>(xml: &'a str, element: &str) -> Vec<&'a str> {
     tags
 }
 
+/// The value reference of each variable, by name.
+type Variables = Vec<(String, fmi2ValueReference)>;
+
 /// GUID, CoSimulation model identifier and the value reference of each named variable.
-fn read_model_description(xml: &str) -> Result<(String, String, Vec<(String, ValueReference)>), String> {
+fn read_model_description(xml: &str) -> Result<(String, String, Variables), String> {
     let root = start_tags(xml, "fmiModelDescription").into_iter().next().ok_or("no <fmiModelDescription>")?;
     let guid = attribute(root, "guid").ok_or("no guid attribute")?.to_string();
     let cs = start_tags(xml, "CoSimulation").into_iter().next().ok_or("no <CoSimulation>")?;
@@ -182,7 +219,9 @@ fn dlsym<T: Copy>(lib: *mut c_void, name: &str, path: &Path) -> T {
 
 fn load(path: &Path, model_description: Option<&Path>, label: String) -> Fmu {
     let (so, xml_path, resources) = if path.extension().is_some_and(|e| e == "so") {
-        let xml = model_description.map(Path::to_path_buf).unwrap_or_else(|| "modelDescription/modelDescription.xml".into());
+        let xml = model_description
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| "modelDescription/DynamicStall/modelDescription.xml".into());
         (Some(path.to_path_buf()), xml, None)
     } else {
         let dir = if path.is_dir() { path.to_path_buf() } else { unzip(path) };
@@ -291,7 +330,7 @@ fn model_code(name: &str) -> c_int {
 /// An instance in StepComplete, stepping through one case.
 struct Instance<'a> {
     fmu: &'a Fmu,
-    c: Component,
+    c: fmi2Component,
     time: f64,
     rates: c_int,
 }
@@ -301,10 +340,10 @@ struct Instance<'a> {
 unsafe impl Send for Instance<'_> {}
 
 impl<'a> Instance<'a> {
-    fn instantiate(fmu: &'a Fmu, name: &CStr) -> Component {
+    fn instantiate(fmu: &'a Fmu, name: &CStr) -> fmi2Component {
         let uri = fmu.resource_uri.as_ref().map_or(std::ptr::null(), |u| u.as_ptr());
         // SAFETY: valid C strings and callbacks that outlive the instance.
-        let c = unsafe { (fmu.api.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, fmu.guid.as_ptr(), uri, &CALLBACKS.0, 0, 0) };
+        let c = unsafe { (fmu.api.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, fmu.guid.as_ptr(), uri, &CALLBACKS.0, FMI2_FALSE, FMI2_FALSE) };
         if c.is_null() {
             fail(format!("{}: fmi2Instantiate returned NULL", fmu.label));
         }
@@ -314,15 +353,15 @@ impl<'a> Instance<'a> {
     fn new(fmu: &'a Fmu, model: c_int, rates: c_int) -> Self {
         let c = Self::instantiate(fmu, c"bench");
         let api = &fmu.api;
-        let check = |what: &str, st: Status| {
+        let check = |what: &str, st: fmi2Status| {
             if st != FMI2_OK {
-                fail(format!("{}: {what} returned status {st}", fmu.label));
+                fail(format!("{}: {what} returned {st:?}", fmu.label));
             }
         };
         // SAFETY: c is a live instance; the arrays have the lengths passed.
         unsafe {
             check("fmi2SetInteger", (api.set_integer)(c, [fmu.vr.model, fmu.vr.rates].as_ptr(), 2, [model, rates].as_ptr()));
-            check("fmi2SetupExperiment", (api.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0));
+            check("fmi2SetupExperiment", (api.setup_experiment)(c, FMI2_FALSE, 0.0, 0.0, FMI2_FALSE, 0.0));
             check("fmi2EnterInitializationMode", (api.enter_initialization_mode)(c));
             check("fmi2ExitInitializationMode", (api.exit_initialization_mode)(c));
         }
@@ -335,7 +374,7 @@ impl<'a> Instance<'a> {
         // SAFETY: live instance, one value.
         let st = unsafe { (self.fmu.api.get_integer)(self.c, &self.fmu.vr.substeps, 1, &mut n) };
         if st != FMI2_OK {
-            fail(format!("{}: fmi2GetInteger(substeps) returned {st}", self.fmu.label));
+            fail(format!("{}: fmi2GetInteger(substeps) returned {st:?}", self.fmu.label));
         }
         n
     }
@@ -357,10 +396,11 @@ impl Drop for Instance<'_> {
 fn cabi_loop(inst: &mut Instance, table: &[[f64; 8]], passes: usize) -> [f64; 3] {
     let api = inst.fmu.api;
     let vr = &inst.fmu.vr;
-    let (set_vrs, n_set): (&[ValueReference], usize) =
+    let (set_vrs, n_set): (&[fmi2ValueReference], usize) =
         if inst.rates == RATES_INPUTS { (&vr.inputs, 8) } else { (&vr.sampled_inputs, 3) };
     let mut out = [0.0; 3];
-    let mut status = FMI2_OK;
+    // The statuses OR-ed together as C ints: nonzero when any call did not return fmi2OK.
+    let mut status: c_int = FMI2_OK as c_int;
     for _ in 0..passes {
         for values in table {
             // rates=differentiate sets pitch, plunge, velocity: entries 0, 3, 6.
@@ -368,14 +408,14 @@ fn cabi_loop(inst: &mut Instance, table: &[[f64; 8]], passes: usize) -> [f64; 3]
             let v = if n_set == 8 { values.as_ptr() } else { sampled.as_ptr() };
             // SAFETY: live instance; arrays of the lengths passed.
             unsafe {
-                status |= (api.set_real)(inst.c, set_vrs.as_ptr(), n_set, v);
-                status |= (api.do_step)(inst.c, inst.time, STEP_S, 1);
-                status |= (api.get_real)(inst.c, vr.outputs.as_ptr(), 3, out.as_mut_ptr());
+                status |= (api.set_real)(inst.c, set_vrs.as_ptr(), n_set, v) as c_int;
+                status |= (api.do_step)(inst.c, inst.time, STEP_S, FMI2_TRUE) as c_int;
+                status |= (api.get_real)(inst.c, vr.outputs.as_ptr(), 3, out.as_mut_ptr()) as c_int;
             }
             inst.time += STEP_S;
         }
     }
-    if status != FMI2_OK {
+    if status != FMI2_OK as c_int {
         fail(format!("{}: a call in the step loop returned status {status} (see the FMU's message above)", inst.fmu.label));
     }
     std::hint::black_box(out)
@@ -390,11 +430,81 @@ fn callgrind_loop(inst: &mut Instance, table: &[[f64; 8]], passes: usize) -> [f6
 
 // ------------------------------------------------------------------ measurement
 
+/// Times the FMU's C ABI as a host sees it: dlopen of the packaged shared library, then
+/// ns per fmi2SetReal + fmi2DoStep + fmi2GetReal (communication step 0.00314 s, one RK4
+/// substep), ns per instantiate + free, bytes per live instance, and the parallel speed-up.
+/// Per-call times are thread CPU time (the machine is shared), the speed-up wall time.
+/// With --callgrind-steps only the stepping loop runs (`callgrind_loop`, for valgrind
+/// --tool=callgrind --collect-atstart=no --toggle-collect='*callgrind_loop*').
+#[derive(Parser, Debug)]
+#[command(name = "bench_cabi", version)]
+struct Cli {
+    /// A .fmu (unzipped under target/bench/), an unzipped FMU folder, or a .so (with --model-description); repeat to compare builds side by side (samples interleaved) [default: target/fmu/DynamicStall.fmu]
+    #[arg(long, value_name = "PATH")]
+    fmu: Vec<PathBuf>,
+    /// The model description of a --fmu given as .so [default: modelDescription/DynamicStall/modelDescription.xml]
+    #[arg(long, value_name = "XML")]
+    model_description: Option<PathBuf>,
+    /// Samples per benchmark (>= 1) [default: 21; 3 with --quick]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
+    repeats: Option<usize>,
+    /// Thread CPU time per sample, ms (>= 1) [default: 20; 5 with --quick]
+    #[arg(long, value_name = "MS", value_parser = count, allow_negative_numbers = true)]
+    sample_ms: Option<usize>,
+    /// Instances alive in the memory benchmark (>= 1) [default: 10000; 1000 with --quick]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
+    instances: Option<usize>,
+    /// Instances of the parallel benchmark (>= 1) [default: 1000, also with --quick]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
+    parallel_instances: Option<usize>,
+    /// Steps of each instance in the parallel benchmark (>= 1) [default: 200; 20 with --quick]
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
+    parallel_steps: Option<usize>,
+    /// A short pass of everything (checks that it all runs; the numbers are rough): the --quick defaults above
+    #[arg(long)]
+    quick: bool,
+    /// Write the results as JSON to FILE [default: none]
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Run only the stepping loop for this many steps (>= 1; rounded up to whole passes of 1024 steps), for callgrind
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
+    callgrind_steps: Option<usize>,
+    /// With --callgrind-steps: the aerodynamic model
+    #[arg(long, value_enum, default_value_t = ModelName::Modified)]
+    model: ModelName,
+    /// With --callgrind-steps: the case (attached: 5 ± 2 deg; deep_stall: 15 ± 10 deg; k = 0.1, M = 0.3)
+    #[arg(long, value_enum, default_value_t = CaseName::DeepStall)]
+    case: CaseName,
+    /// With --callgrind-steps: the rates as inputs (8 inputs set) or differentiated (3 inputs set)
+    #[arg(long, value_enum, default_value_t = RatesName::Inputs)]
+    rates: RatesName,
+}
+
+/// The names of `CASES`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum CaseName {
+    #[value(name = "attached")]
+    Attached,
+    #[value(name = "deep_stall")]
+    DeepStall,
+}
+
+impl CaseName {
+    fn as_str(self) -> &'static str {
+        match self {
+            CaseName::Attached => "attached",
+            CaseName::DeepStall => "deep_stall",
+        }
+    }
+}
+
+/// The settings of a run: the command line with the defaults (full or quick) filled in.
 struct Options {
     fmus: Vec<PathBuf>,
     model_description: Option<PathBuf>,
     repeats: usize,
     sample: Duration,
+    quick: bool,
     json: Option<PathBuf>,
     callgrind_steps: Option<usize>,
     model: String,
@@ -405,58 +515,41 @@ struct Options {
     parallel_steps: usize,
 }
 
-fn parse_options() -> Options {
-    let mut o = Options {
-        fmus: Vec::new(),
-        model_description: None,
-        repeats: 21,
-        sample: Duration::from_millis(20),
-        json: None,
-        callgrind_steps: None,
-        model: "modified".into(),
-        case: "deep_stall".into(),
-        rates: RATES_INPUTS,
-        instances: 10_000,
-        parallel_instances: 1_000,
-        parallel_steps: 200,
-    };
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut value = || args.next().unwrap_or_else(|| fail(format!("{a} needs a value")));
-        match a.as_str() {
-            "--fmu" => o.fmus.push(value().into()),
-            "--model-description" => o.model_description = Some(value().into()),
-            "--repeats" => o.repeats = value().parse().unwrap_or_else(|_| fail("--repeats N")),
-            "--sample-ms" => o.sample = Duration::from_millis(value().parse().unwrap_or_else(|_| fail("--sample-ms MS"))),
-            "--json" => o.json = Some(value().into()),
-            "--callgrind-steps" => o.callgrind_steps = Some(value().parse().unwrap_or_else(|_| fail("--callgrind-steps N"))),
-            "--model" => o.model = value(),
-            "--case" => o.case = value(),
-            "--rates" => {
-                o.rates = match value().as_str() {
-                    "inputs" => RATES_INPUTS,
-                    "differentiate" => RATES_DIFFERENTIATE,
-                    r => fail(format!("--rates {r}: inputs or differentiate")),
-                }
-            }
-            "--quick" => {
-                o.repeats = 3;
-                o.sample = Duration::from_millis(5);
-                o.instances = 1_000;
-                o.parallel_steps = 20;
-            }
-            "-h" | "--help" => {
-                println!("see the doc comment of src/bin/bench_cabi.rs");
-                std::process::exit(0)
-            }
-            _ => fail(format!("unknown argument {a}")),
+impl Options {
+    fn new(cli: Cli) -> Self {
+        // (full, quick) defaults.
+        let pick = |given: Option<usize>, full: usize, quick: usize| given.unwrap_or(if cli.quick { quick } else { full });
+        let mut fmus = cli.fmu.clone();
+        if fmus.is_empty() {
+            fmus.push("target/fmu/DynamicStall.fmu".into());
+        }
+        Options {
+            fmus,
+            model_description: cli.model_description.clone(),
+            repeats: pick(cli.repeats, 21, QUICK_REPEATS),
+            sample: Duration::from_millis(pick(cli.sample_ms, 20, QUICK_SAMPLE_MS) as u64),
+            quick: cli.quick,
+            json: cli.json.clone(),
+            callgrind_steps: cli.callgrind_steps,
+            model: cli.model.as_str().into(),
+            case: cli.case.as_str().into(),
+            rates: match cli.rates {
+                RatesName::Inputs => RATES_INPUTS,
+                RatesName::Differentiate => RATES_DIFFERENTIATE,
+            },
+            instances: pick(cli.instances, 10_000, QUICK_INSTANCES),
+            parallel_instances: pick(cli.parallel_instances, 1_000, QUICK_PARALLEL_INSTANCES),
+            parallel_steps: pick(cli.parallel_steps, 200, QUICK_PARALLEL_STEPS),
         }
     }
-    if o.fmus.is_empty() {
-        o.fmus.push("target/fmu/DynamicStall.fmu".into());
-    }
-    o
 }
+
+/// The --quick settings (a pass of everything well inside scripts/bench --quick's budget).
+const QUICK_REPEATS: usize = 3;
+const QUICK_SAMPLE_MS: usize = 5;
+const QUICK_INSTANCES: usize = 1_000;
+const QUICK_PARALLEL_INSTANCES: usize = 1_000; // as in full mode
+const QUICK_PARALLEL_STEPS: usize = 20;
 
 /// One row of results: samples of `unit` per `per`.
 struct Row {
@@ -632,7 +725,7 @@ fn bench_memory(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
     let (mut heap_new, mut heap_stepped, mut rss_new) = (Vec::new(), Vec::new(), Vec::new());
     let inputs = case_named("deep_stall").inputs(0.0, 0.0);
     for round in 0..rounds {
-        let mut all: Vec<Component> = Vec::with_capacity(n);
+        let mut all: Vec<fmi2Component> = Vec::with_capacity(n);
         let (h_vec, r_vec) = (heap_in_use(), resident());
         for _ in 0..n {
             all.push(Instance::instantiate(fmu, c"bench"));
@@ -645,11 +738,11 @@ fn bench_memory(o: &Options, fmu: &Fmu, rows: &mut Vec<Row>) {
             // SAFETY: live instances; arrays of the lengths passed.
             unsafe {
                 let api = &fmu.api;
-                (api.setup_experiment)(c, 0, 0.0, 0.0, 0, 0.0);
+                (api.setup_experiment)(c, FMI2_FALSE, 0.0, 0.0, FMI2_FALSE, 0.0);
                 (api.enter_initialization_mode)(c);
                 (api.exit_initialization_mode)(c);
                 (api.set_real)(c, fmu.vr.inputs.as_ptr(), 8, inputs.as_ptr());
-                if (api.do_step)(c, 0.0, STEP_S, 1) != FMI2_OK {
+                if (api.do_step)(c, 0.0, STEP_S, FMI2_TRUE) != FMI2_OK {
                     fail("fmi2DoStep failed in the memory benchmark");
                 }
             }
@@ -794,15 +887,17 @@ fn write_json(path: &Path, rows: &[Row], o: &Options) {
         })
         .collect();
     let text = format!(
-        "{{\n  \"suite\": \"cabi\",\n  \"step_s\": {STEP_S},\n  \"sample_ms\": {},\n  \"results\": [\n{}\n  ]\n}}\n",
+        "{{\n  \"suite\": \"cabi\",\n  \"quick\": {},\n  \"step_s\": {STEP_S},\n  \"sample_ms\": {},\n  \"repeats\": {},\n  \"results\": [\n{}\n  ]\n}}\n",
+        o.quick,
         o.sample.as_millis(),
+        o.repeats,
         body.join(",\n")
     );
     std::fs::write(path, text).unwrap_or_else(|e| fail(format!("writing {}: {e}", path.display())));
 }
 
 fn main() {
-    let o = parse_options();
+    let o = Options::new(cli::parse());
     let labels: Vec<String> = if o.fmus.len() == 1 {
         vec!["fmu".into()]
     } else {
@@ -829,7 +924,7 @@ fn main() {
     bench_memory(&o, &fmus[0], &mut rows);
     bench_parallel(&o, &fmus[0], &mut rows);
 
-    println!("{:<26} {:<13} {:<11} {:>11} {:>23}  {}", "benchmark", "model", "case", "median", "min–max", "unit");
+    println!("{:<26} {:<13} {:<11} {:>11} {:>23}  unit", "benchmark", "model", "case", "median", "min–max");
     for r in &rows {
         let (lo, hi) = r.samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
         let fmu = if fmus.len() > 1 { format!(" [{}]", r.fmu) } else { String::new() };
@@ -857,7 +952,7 @@ mod tests {
     /// Truth: the model description of this repository, as the packager copies it.
     #[test]
     fn reads_the_repository_model_description() {
-        let xml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/modelDescription/modelDescription.xml")).unwrap();
+        let xml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../modelDescription/DynamicStall/modelDescription.xml")).unwrap();
         let (guid, id, vars) = read_model_description(&xml).unwrap();
         assert!(guid.starts_with('{') && guid.ends_with('}'), "{guid}");
         assert_eq!(id, "DynamicStall");

@@ -1,39 +1,94 @@
-//! `core-run`: one harmonic case through the safe Rust model (`slave::DynamicStall` via the
-//! `model::Model` trait, no FMI layer), written as CSV with full precision, so that
-//! tests/python/test_core_vs_fmu.py can check that the FMU through fmpy gives the same numbers.
+//! `core-run`: one harmonic case through the safe Rust model
+//! (`models::dynamic_stall::DynamicStall` via the `model::Model` trait, no FMI layer), written
+//! as CSV with full precision, so that tests/python/test_core_vs_fmu.py can check that the FMU
+//! through fmpy gives the same numbers.
+//!
+//! The run follows a host: at each t_k = k·step set the inputs of t_k (values and exact
+//! rates), read every output, then step from t_k to t_(k+1). One CSV row per t_k: t, the
+//! inputs set, and the outputs read (names as in the model description); every number in
+//! Rust's shortest round-trip form.
 
 use std::io::{self, BufWriter, Write};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
+use clap::Parser;
 use dynamic_stall::model::{Environment, Model, NoLog};
 use dynamic_stall::models::dynamic_stall::DynamicStall;
 use dynamic_stall::variables::dynamic_stall::idx;
+use dynamic_stall_tools::cli::{self, count, finite, positive, ModelName, RatesName};
 
-const USAGE: &str = "\
-usage: core-run [options]
-  --model M             quasi_steady | petot | modified (default modified)
-  --airfoil A           naca0012 | naca23010 (default naca0012)
-  --rates R             inputs | differentiate (default inputs)
-  --semichord B         m (default: the FMU's start value)
-  --mach-number M       fixed Mach number (sets mach_from_velocity = false);
-                        default: M = velocity / speed_of_sound at every instant
-  --max-step S          s (default: the FMU's start value)
-  --omega W             rad/s, the one frequency of every harmonic below (default 0)
-  --pitch-mean-deg X    theta = mean + amp cos(omega t + phase), deg (default 0)
-  --pitch-amp-deg X     (default 0)
-  --pitch-phase-deg X   (default 0)
-  --plunge-amp X        h = amp sin(omega t + phase), m, positive down (default 0)
-  --plunge-phase-deg X  (default 0)
-  --velocity V0         V = V0 + amp cos(omega t), m/s (default 99)
-  --velocity-amp X      m/s (default 0)
-  --step H              communication step, s (default 0.00314)
-  --steps N             communication steps (default 100)
-  --out FILE            CSV file (default: standard output)
-The run follows a host: at each t_k = k*step set the inputs of t_k (values and exact
-rates), read every output, then step from t_k to t_(k+1). One CSV row per t_k: t, the
-inputs set, and the outputs read (names as in the model description); every number in
-Rust's shortest round-trip form.
-";
+/// The two built-in airfoils (`airfoil` in the model description).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum AirfoilName {
+    #[value(name = "naca0012")]
+    Naca0012,
+    #[value(name = "naca23010")]
+    Naca23010,
+}
+
+/// One harmonic case through the safe Rust model of DynamicStall (no FMI layer), as CSV.
+///
+/// theta = mean + amp cos(omega t + phase); h = amp sin(omega t + phase) (positive down);
+/// V = V0 + amp cos(omega t). The run follows a host: at each t_k = k*step it sets the
+/// inputs of t_k (values and exact rates), reads every output, then steps to t_(k+1).
+/// One CSV row per t_k (steps + 1 rows): t, the inputs, the outputs (model-description
+/// names), every number in Rust's shortest round-trip form.
+#[derive(Parser, Debug)]
+#[command(name = "core-run", version)]
+struct Options {
+    /// Aerodynamic model
+    #[arg(long, value_enum, default_value_t = ModelName::Modified)]
+    model: ModelName,
+    /// Built-in airfoil
+    #[arg(long, value_enum, default_value_t = AirfoilName::Naca0012)]
+    airfoil: AirfoilName,
+    /// Where the rates come from: the exact rates as inputs, or differentiated from the samples
+    #[arg(long, value_enum, default_value_t = RatesName::Inputs)]
+    rates: RatesName,
+    /// Semichord b, m [default: the FMU's start value, 0.2]
+    #[arg(long, value_name = "M", value_parser = positive, allow_negative_numbers = true)]
+    semichord: Option<f64>,
+    /// Fixed Mach number, 0 < M < 1 (sets mach_from_velocity = false) [default: M = velocity / speed_of_sound at every instant]
+    #[arg(long, value_name = "M", value_parser = positive, allow_negative_numbers = true)]
+    mach_number: Option<f64>,
+    /// Largest RK4 substep, s [default: the FMU's start value, 0.00314]
+    #[arg(long, value_name = "S", value_parser = positive, allow_negative_numbers = true)]
+    max_step: Option<f64>,
+    /// Frequency of every harmonic, rad/s
+    #[arg(long, value_name = "RAD_PER_S", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    omega: f64,
+    /// Mean pitch, deg
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    pitch_mean_deg: f64,
+    /// Pitch amplitude, deg
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    pitch_amp_deg: f64,
+    /// Pitch phase, deg
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    pitch_phase_deg: f64,
+    /// Plunge amplitude, m (positive down)
+    #[arg(long, value_name = "M", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    plunge_amp: f64,
+    /// Plunge phase, deg
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    plunge_phase_deg: f64,
+    /// Mean velocity V0, m/s (> 0)
+    #[arg(long, value_name = "M_PER_S", default_value_t = 99.0, value_parser = positive, allow_negative_numbers = true)]
+    velocity: f64,
+    /// Velocity amplitude, m/s (|amp| < velocity, so that V stays > 0)
+    #[arg(long, value_name = "M_PER_S", default_value_t = 0.0, value_parser = finite, allow_negative_numbers = true)]
+    velocity_amp: f64,
+    /// Communication step, s
+    #[arg(long, value_name = "S", default_value_t = 0.00314, value_parser = positive, allow_negative_numbers = true)]
+    step: f64,
+    /// Number of communication steps (>= 1)
+    #[arg(long, value_name = "N", default_value_t = 100, value_parser = count, allow_negative_numbers = true)]
+    steps: usize,
+    /// CSV file [default: standard output]
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
 
 const INPUTS: [(&str, usize); 8] = [
     ("pitch", idx::PITCH),
@@ -66,111 +121,6 @@ const REAL_OUTPUTS: [(&str, usize); 17] = [
     ("substeps", idx::SUBSTEPS),
 ];
 
-struct Options {
-    model: i32,
-    airfoil: i32,
-    rates: i32,
-    semichord: Option<f64>,
-    mach_number: Option<f64>,
-    max_step: Option<f64>,
-    omega: f64,
-    pitch_mean_deg: f64,
-    pitch_amp_deg: f64,
-    pitch_phase_deg: f64,
-    plunge_amp: f64,
-    plunge_phase_deg: f64,
-    velocity: f64,
-    velocity_amp: f64,
-    step: f64,
-    steps: usize,
-    out: Option<String>,
-}
-
-fn parse() -> Result<Options, String> {
-    let mut o = Options {
-        model: idx::MODEL_MODIFIED,
-        airfoil: idx::AIRFOIL_NACA0012,
-        rates: idx::RATES_INPUTS,
-        semichord: None,
-        mach_number: None,
-        max_step: None,
-        omega: 0.0,
-        pitch_mean_deg: 0.0,
-        pitch_amp_deg: 0.0,
-        pitch_phase_deg: 0.0,
-        plunge_amp: 0.0,
-        plunge_phase_deg: 0.0,
-        velocity: 99.0,
-        velocity_amp: 0.0,
-        step: 0.00314,
-        steps: 100,
-        out: None,
-    };
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
-        let number = |name: &str, s: String| -> Result<f64, String> {
-            s.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("{name} {s}: not a number"))
-        };
-        let choice = |name: &str, s: String, items: &[(&str, i32)]| -> Result<i32, String> {
-            items.iter().find(|(n, _)| *n == s).map(|(_, v)| *v).ok_or_else(|| {
-                let names: Vec<&str> = items.iter().map(|(n, _)| *n).collect();
-                format!("{name} {s}: one of {}", names.join(", "))
-            })
-        };
-        match a.as_str() {
-            "-h" | "--help" => return Err(String::new()),
-            "--model" => {
-                o.model = choice(
-                    &a,
-                    value(&a)?,
-                    &[
-                        ("quasi_steady", idx::MODEL_QUASI_STEADY),
-                        ("petot", idx::MODEL_PETOT),
-                        ("modified", idx::MODEL_MODIFIED),
-                    ],
-                )?
-            }
-            "--airfoil" => {
-                o.airfoil = choice(
-                    &a,
-                    value(&a)?,
-                    &[("naca0012", idx::AIRFOIL_NACA0012), ("naca23010", idx::AIRFOIL_NACA23010)],
-                )?
-            }
-            "--rates" => {
-                o.rates = choice(
-                    &a,
-                    value(&a)?,
-                    &[("inputs", idx::RATES_INPUTS), ("differentiate", idx::RATES_DIFFERENTIATE)],
-                )?
-            }
-            "--semichord" => o.semichord = Some(number(&a, value(&a)?)?),
-            "--mach-number" => o.mach_number = Some(number(&a, value(&a)?)?),
-            "--max-step" => o.max_step = Some(number(&a, value(&a)?)?),
-            "--omega" => o.omega = number(&a, value(&a)?)?,
-            "--pitch-mean-deg" => o.pitch_mean_deg = number(&a, value(&a)?)?,
-            "--pitch-amp-deg" => o.pitch_amp_deg = number(&a, value(&a)?)?,
-            "--pitch-phase-deg" => o.pitch_phase_deg = number(&a, value(&a)?)?,
-            "--plunge-amp" => o.plunge_amp = number(&a, value(&a)?)?,
-            "--plunge-phase-deg" => o.plunge_phase_deg = number(&a, value(&a)?)?,
-            "--velocity" => o.velocity = number(&a, value(&a)?)?,
-            "--velocity-amp" => o.velocity_amp = number(&a, value(&a)?)?,
-            "--step" => o.step = number(&a, value(&a)?)?,
-            "--steps" => {
-                let s = value(&a)?;
-                o.steps = s.parse().map_err(|_| format!("--steps {s}: not a whole number"))?
-            }
-            "--out" => o.out = Some(value(&a)?),
-            _ => return Err(format!("unknown argument {a}")),
-        }
-    }
-    if !(o.step > 0.0) {
-        return Err("--step must be > 0".into());
-    }
-    Ok(o)
-}
-
 /// The eight inputs at `t`, in the order of `INPUTS`, with exact rates.
 fn inputs_at(o: &Options, t: f64) -> [f64; 8] {
     let w = o.omega;
@@ -196,24 +146,9 @@ fn set_real(m: &mut DynamicStall, i: usize, x: f64) -> Result<(), String> {
     Ok(())
 }
 
-fn run(o: &Options) -> Result<(), String> {
-    let mut model = DynamicStall::new();
+/// The run from the configured `model` (see the crate doc for what is written).
+fn run(o: &Options, mut model: DynamicStall) -> Result<(), String> {
     let mut log = NoLog;
-    // Parameters, as a host sets them before fmi2EnterInitializationMode.
-    for (i, v) in [(idx::MODEL, o.model), (idx::AIRFOIL, o.airfoil), (idx::RATES, o.rates)] {
-        model.check_integer(i, v).map_err(|e| e.0)?;
-        model.set_integer(i, v);
-    }
-    if let Some(b) = o.semichord {
-        set_real(&mut model, idx::SEMICHORD, b)?;
-    }
-    if let Some(m) = o.mach_number {
-        model.set_boolean(idx::MACH_FROM_VELOCITY, false);
-        set_real(&mut model, idx::MACH_NUMBER, m)?;
-    }
-    if let Some(s) = o.max_step {
-        set_real(&mut model, idx::MAX_STEP, s)?;
-    }
     let start_time = 0.0;
     model.enter_initialization(start_time, &Environment::default(), &mut log).map_err(|e| e.0)?;
     let start = inputs_at(o, start_time);
@@ -223,7 +158,7 @@ fn run(o: &Options) -> Result<(), String> {
     model.exit_initialization(&mut log).map_err(|e| e.0)?;
 
     let sink: Box<dyn Write> = match &o.out {
-        Some(path) => Box::new(std::fs::File::create(path).map_err(|e| format!("{path}: {e}"))?),
+        Some(path) => Box::new(std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?),
         None => Box::new(io::stdout().lock()),
     };
     let mut w = BufWriter::new(sink);
@@ -266,23 +201,83 @@ fn run(o: &Options) -> Result<(), String> {
     Ok(())
 }
 
-fn main() -> ExitCode {
-    let o = match parse() {
-        Ok(o) => o,
-        Err(e) if e.is_empty() => {
-            print!("{USAGE}");
-            return ExitCode::SUCCESS;
+
+impl Options {
+    fn model_code(&self) -> i32 {
+        match self.model {
+            ModelName::QuasiSteady => idx::MODEL_QUASI_STEADY,
+            ModelName::Petot => idx::MODEL_PETOT,
+            ModelName::Modified => idx::MODEL_MODIFIED,
         }
-        Err(e) => {
-            eprintln!("core-run: {e}\n{USAGE}");
-            return ExitCode::from(2);
+    }
+
+    fn airfoil_code(&self) -> i32 {
+        match self.airfoil {
+            AirfoilName::Naca0012 => idx::AIRFOIL_NACA0012,
+            AirfoilName::Naca23010 => idx::AIRFOIL_NACA23010,
         }
+    }
+
+    fn rates_code(&self) -> i32 {
+        match self.rates {
+            RatesName::Inputs => idx::RATES_INPUTS,
+            RatesName::Differentiate => idx::RATES_DIFFERENTIATE,
+        }
+    }
+
+    /// The checks that involve the values of several arguments, before any work.
+    fn check(&self) -> Result<(), String> {
+        if let Some(m) = self.mach_number {
+            if m >= 1.0 {
+                return Err(format!("invalid value '{m}' for '--mach-number <M>': must be < 1 (subsonic)"));
+            }
+        }
+        if self.velocity_amp.abs() >= self.velocity {
+            return Err(format!(
+                "invalid value '{}' for '--velocity-amp <M_PER_S>': |amp| must be < --velocity {} (V > 0 throughout)",
+                self.velocity_amp, self.velocity
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A model with the parameters of the command line, as a host sets them before
+/// fmi2EnterInitializationMode; a refused value is an error naming its argument.
+fn configure(o: &Options) -> Result<DynamicStall, String> {
+    let mut model = DynamicStall::new();
+    for (i, v, arg) in [
+        (idx::MODEL, o.model_code(), "--model"),
+        (idx::AIRFOIL, o.airfoil_code(), "--airfoil"),
+        (idx::RATES, o.rates_code(), "--rates"),
+    ] {
+        model.check_integer(i, v).map_err(|e| format!("{arg}: {}", e.0))?;
+        model.set_integer(i, v);
+    }
+    let set = |model: &mut DynamicStall, i: usize, x: f64, arg: &str| {
+        set_real(model, i, x).map_err(|e| format!("invalid value '{x}' for '{arg}': {e}"))
     };
-    match run(&o) {
+    if let Some(b) = o.semichord {
+        set(&mut model, idx::SEMICHORD, b, "--semichord")?;
+    }
+    if let Some(m) = o.mach_number {
+        model.set_boolean(idx::MACH_FROM_VELOCITY, false);
+        set(&mut model, idx::MACH_NUMBER, m, "--mach-number")?;
+    }
+    if let Some(s) = o.max_step {
+        set(&mut model, idx::MAX_STEP, s, "--max-step")?;
+    }
+    Ok(model)
+}
+
+fn main() -> ExitCode {
+    let o: Options = cli::parse();
+    if let Err(e) = o.check() {
+        cli::usage_error(e);
+    }
+    let model = configure(&o).unwrap_or_else(|e| cli::usage_error(e));
+    match run(&o, model) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("core-run: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => cli::run_failed(format!("core-run: {e}")),
     }
 }

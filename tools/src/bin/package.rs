@@ -1,20 +1,31 @@
-//! `package-fmu`: writes an FMI 2.0 .fmu archive (a zip) from a built shared library,
-//! its modelDescription.xml, its HTML documentation and optional resources. Plain std + zip.
-//!
-//! The tool is generic: one library can be packaged under several model identifiers
-//! (DynamicStall, AirfoilSection), each call writing one archive. Layout written:
+//! `package-fmu`: writes an FMI 2.0 .fmu archive (a zip) from one FMU folder of the
+//! repository and the built shared library. Plain std + zip.
 //!
 //! ```text
-//! modelDescription.xml
-//! binaries/linux64/<model-identifier>.so
-//! documentation/index.html          (from --documentation)
-//! documentation/<name>              (each --documentation-extra file)
-//! resources/...                     (the tree under --resources, when given)
+//! package-fmu --fmu-dir modelDescription/<ID> --library target/release/libdynamic_stall.so
+//!             --out target/fmu/<ID>.fmu [--platform linux64]
 //! ```
 //!
-//! Entries are written in that order with a fixed timestamp (1980-01-01), so the same
-//! inputs give the same bytes. The archive is written to `<out>.partial` and renamed into
-//! place, so a failed run never leaves a half-written .fmu behind.
+//! The folder `<ID>/` is laid out as the archive (FMI 2.0 standard, §2.3 "FMU
+//! Distribution"):
+//!
+//! ```text
+//! <ID>/modelDescription.xml    -> modelDescription.xml
+//!                                 binaries/<platform>/<ID>.so   (from --library)
+//! <ID>/documentation/...       -> documentation/...             (index.html is the entry point)
+//! <ID>/resources/...           -> resources/...                 (optional)
+//! ```
+//!
+//! §2.3 names the shared library of a Co-Simulation FMU after the `modelIdentifier`
+//! attribute of `<CoSimulation>` (`binaries/linux64/<modelIdentifier>.so`); the tool reads
+//! that attribute from the modelDescription.xml and requires it to equal the folder name,
+//! so that the folder, the archive and the library agree. Anything else in the folder is
+//! refused (it would not be packaged).
+//!
+//! Entries are written in the order above, each tree sorted by path, with a fixed
+//! timestamp (1980-01-01), so the same inputs give the same bytes. The archive is written to
+//! `<out>.partial` and renamed into place, so a failed run never leaves a half-written .fmu
+//! behind.
 
 use std::collections::BTreeSet;
 use std::fmt;
@@ -23,27 +34,43 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use clap::Parser;
+use dynamic_stall_tools::cli;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
-const USAGE: &str = "\
-usage: package-fmu --model-identifier ID --library LIB.so --model-description XML
-                   --out FILE.fmu [--documentation HTML] [--documentation-extra FILE...]
-                   [--resources DIR] [--platform linux64]
+/// Packages one FMU folder (modelDescription/<ID>/) and the shared library as an FMI 2.0
+/// archive: modelDescription.xml, binaries/<platform>/<ID>.so, documentation/..., resources/...
+/// (FMI 2.0 §2.3). <ID> is the CoSimulation modelIdentifier of the modelDescription.xml and
+/// must equal the folder name. Exit codes: 0 written; 2 a bad argument; 1 packaging failed.
+#[derive(Parser, Debug)]
+#[command(name = "package-fmu", version)]
+struct PackageArgs {
+    /// The FMU folder: modelDescription.xml, documentation/ (index.html and its files), optionally resources/
+    #[arg(long, value_name = "DIR")]
+    fmu_dir: PathBuf,
+    /// The shared library (an ELF .so), stored as binaries/<platform>/<ID>.so
+    #[arg(long, value_name = "LIB.so")]
+    library: PathBuf,
+    /// The archive to write (written as FILE.partial, then renamed)
+    #[arg(long, value_name = "FILE.fmu")]
+    out: PathBuf,
+    /// The FMI 2.0 platform folder under binaries/
+    #[arg(long, value_name = "NAME", default_value = "linux64", value_parser = platform_name)]
+    platform: String,
+}
 
-Writes an FMI 2.0 archive:
-  modelDescription.xml               from --model-description (its modelIdentifier must be ID)
-  binaries/<platform>/ID.so          from --library (an ELF shared object)
-  documentation/index.html           from --documentation
-  documentation/<file name>          from each --documentation-extra (repeatable, or several
-                                     file names after one flag)
-  resources/...                      the tree under --resources
-";
+fn platform_name(s: &str) -> Result<String, String> {
+    if s.is_empty() || s.contains(['/', '\\']) || s.contains("..") {
+        Err("not a platform folder name (e.g. linux64)".into())
+    } else {
+        Ok(s.to_string())
+    }
+}
 
-/// Everything that can go wrong, each with the file or argument it concerns.
+/// Everything that can go wrong, each with the file it concerns.
 #[derive(Debug)]
 enum PackageError {
-    Usage(String),
     MissingFile {
         what: &'static str,
         path: PathBuf,
@@ -66,15 +93,10 @@ enum PackageError {
 impl fmt::Display for PackageError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            PackageError::Usage(msg) => write!(f, "{msg}\n\n{USAGE}"),
             PackageError::MissingFile { what, path } => {
                 write!(f, "{what} not found: {}", path.display())
             }
-            PackageError::Io {
-                action,
-                path,
-                source,
-            } => {
+            PackageError::Io { action, path, source } => {
                 write!(f, "cannot {action} {}: {source}", path.display())
             }
             PackageError::Invalid { path, reason } => write!(f, "{}: {reason}", path.display()),
@@ -85,131 +107,18 @@ impl fmt::Display for PackageError {
     }
 }
 
-/// The parsed command line.
-#[derive(Debug, Default)]
-struct PackageArgs {
-    model_identifier: String,
-    library: PathBuf,
-    model_description: PathBuf,
-    documentation: Option<PathBuf>,
-    documentation_extra: Vec<PathBuf>,
-    resources: Option<PathBuf>,
-    platform: String,
-    out: PathBuf,
-}
-
-#[derive(Debug)]
-enum Parsed {
-    Run(PackageArgs),
-    Help,
-}
-
-fn parse_args(args: &[String]) -> Result<Parsed, PackageError> {
-    let mut model_identifier = None;
-    let mut library = None;
-    let mut model_description = None;
-    let mut documentation = None;
-    let mut documentation_extra = Vec::new();
-    let mut resources = None;
-    let mut platform = None;
-    let mut out = None;
-
-    let mut i = 0;
-    while i < args.len() {
-        let flag = args[i].as_str();
-        // `--flag=value` is accepted as well as `--flag value`.
-        let (name, inline_value) = match flag.split_once('=') {
-            Some((n, v)) if n.starts_with("--") => (n, Some(v.to_string())),
-            _ => (flag, None),
-        };
-        i += 1;
-        if name == "-h" || name == "--help" {
-            return Ok(Parsed::Help);
-        }
-        if name == "--documentation-extra" {
-            let before = documentation_extra.len();
-            if let Some(v) = inline_value {
-                documentation_extra.push(PathBuf::from(v));
-            } else {
-                while i < args.len() && !args[i].starts_with("--") {
-                    documentation_extra.push(PathBuf::from(&args[i]));
-                    i += 1;
-                }
-            }
-            if documentation_extra.len() == before {
-                return Err(PackageError::Usage(
-                    "--documentation-extra needs at least one file".into(),
-                ));
-            }
-            continue;
-        }
-        let slot: &mut Option<String> = match name {
-            "--model-identifier" => &mut model_identifier,
-            "--library" => &mut library,
-            "--model-description" => &mut model_description,
-            "--documentation" => &mut documentation,
-            "--resources" => &mut resources,
-            "--platform" => &mut platform,
-            "--out" => &mut out,
-            other => return Err(PackageError::Usage(format!("unknown argument '{other}'"))),
-        };
-        let value = match inline_value {
-            Some(v) => v,
-            None => {
-                if i >= args.len() || args[i].starts_with("--") {
-                    return Err(PackageError::Usage(format!("{name} needs a value")));
-                }
-                i += 1;
-                args[i - 1].clone()
-            }
-        };
-        if value.is_empty() {
-            return Err(PackageError::Usage(format!(
-                "{name} needs a non-empty value"
-            )));
-        }
-        if slot.replace(value).is_some() {
-            return Err(PackageError::Usage(format!("{name} given twice")));
-        }
-    }
-
-    let required = |v: Option<String>, name: &str| {
-        v.ok_or_else(|| PackageError::Usage(format!("missing required argument {name}")))
-    };
-    let model_identifier = required(model_identifier, "--model-identifier")?;
-    if !model_identifier
-        .chars()
-        .all(|c| c.is_ascii_alphanumeric() || c == '_')
-        || model_identifier.starts_with(|c: char| c.is_ascii_digit())
-    {
-        return Err(PackageError::Usage(format!(
-            "--model-identifier '{model_identifier}' is not a valid C identifier"
-        )));
-    }
-    let platform = platform.unwrap_or_else(|| "linux64".to_string());
-    if platform.is_empty() || platform.contains(['/', '\\']) || platform.contains("..") {
-        return Err(PackageError::Usage(format!(
-            "--platform '{platform}' is not a platform name"
-        )));
-    }
-    Ok(Parsed::Run(PackageArgs {
-        model_identifier,
-        library: required(library, "--library")?.into(),
-        model_description: required(model_description, "--model-description")?.into(),
-        documentation: documentation.map(PathBuf::from),
-        documentation_extra,
-        resources: resources.map(PathBuf::from),
-        platform,
-        out: required(out, "--out")?.into(),
-    }))
-}
-
 /// One file to be stored: where it comes from, where it goes in the archive, its mode.
+#[derive(Debug)]
 struct Entry {
     source: PathBuf,
     archive_path: String,
     unix_mode: u32,
 }
+
+/// The names allowed at the top of an FMU folder.
+const MODEL_DESCRIPTION: &str = "modelDescription.xml";
+const DOCUMENTATION: &str = "documentation";
+const RESOURCES: &str = "resources";
 
 fn require_file(what: &'static str, path: &Path) -> Result<(), PackageError> {
     match fs::metadata(path) {
@@ -238,10 +147,53 @@ fn read(what: &str, path: &Path) -> Result<Vec<u8>, PackageError> {
     })
 }
 
-/// The modelDescription must be UTF-8 XML for FMI 2.0 whose CoSimulation (or
-/// ModelExchange) element names this model identifier, so that the archive and the
-/// library name agree.
-fn check_model_description(path: &Path, model_identifier: &str) -> Result<(), PackageError> {
+/// The value of attribute `name` in the start tag `tag` (the text after `<Element`),
+/// preceded by white space, in double or single quotes.
+fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let mut rest = tag;
+    while let Some(at) = rest.find(name) {
+        let before_ok = rest[..at].ends_with(char::is_whitespace);
+        let after = rest[at + name.len()..].trim_start();
+        if before_ok {
+            if let Some(value) = after.strip_prefix('=') {
+                let value = value.trim_start();
+                let quote = value.chars().next()?;
+                if quote == '"' || quote == '\'' {
+                    return value[1..].split(quote).next();
+                }
+            }
+        }
+        rest = &rest[at + name.len()..];
+    }
+    None
+}
+
+/// The first start tag `<element ...>` of a document (its text after the name).
+fn start_tag<'a>(xml: &'a str, element: &str) -> Option<&'a str> {
+    let open = format!("<{element}");
+    let mut rest = xml;
+    while let Some(i) = rest.find(&open) {
+        let after = &rest[i + open.len()..];
+        if after.starts_with(|c: char| c.is_whitespace() || c == '>' || c == '/') {
+            let end = after.find('>').unwrap_or(after.len());
+            return Some(&after[..end]);
+        }
+        rest = after;
+    }
+    None
+}
+
+fn is_c_identifier(s: &str) -> bool {
+    !s.is_empty()
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && !s.starts_with(|c: char| c.is_ascii_digit())
+}
+
+/// The model identifier of an FMI 2.0 Co-Simulation model description: the
+/// `modelIdentifier` of `<CoSimulation>` (FMI 2.0 §4.3.1), which every other
+/// `modelIdentifier` of the file (a `<ModelExchange>` one) must repeat, since the archive
+/// holds one library per platform.
+fn model_identifier(path: &Path) -> Result<String, PackageError> {
     let bytes = read("model description", path)?;
     let invalid = |reason: String| PackageError::Invalid {
         path: path.to_path_buf(),
@@ -249,33 +201,26 @@ fn check_model_description(path: &Path, model_identifier: &str) -> Result<(), Pa
     };
     let text = std::str::from_utf8(&bytes)
         .map_err(|e| invalid(format!("model description is not UTF-8 ({e})")))?;
-    if !text.contains("<fmiModelDescription") {
-        return Err(invalid("no <fmiModelDescription> element".into()));
-    }
-    if !(text.contains("fmiVersion=\"2.0\"") || text.contains("fmiVersion='2.0'")) {
+    let root = start_tag(text, "fmiModelDescription")
+        .ok_or_else(|| invalid("no <fmiModelDescription> element".into()))?;
+    if attribute(root, "fmiVersion") != Some("2.0") {
         return Err(invalid("fmiVersion is not \"2.0\"".into()));
     }
-    let identifiers: Vec<&str> = text
-        .match_indices("modelIdentifier=")
-        .filter_map(|(at, key)| {
-            let rest = &text[at + key.len()..];
-            let quote = rest.chars().next()?;
-            if quote != '"' && quote != '\'' {
-                return None;
-            }
-            rest[1..].split(quote).next()
-        })
-        .collect();
-    if identifiers.is_empty() {
-        return Err(invalid("no modelIdentifier attribute".into()));
+    let cs = start_tag(text, "CoSimulation")
+        .ok_or_else(|| invalid("no <CoSimulation> element (a Co-Simulation FMU)".into()))?;
+    let id = attribute(cs, "modelIdentifier")
+        .ok_or_else(|| invalid("<CoSimulation> has no modelIdentifier attribute".into()))?;
+    if !is_c_identifier(id) {
+        return Err(invalid(format!("modelIdentifier '{id}' is not a valid C identifier")));
     }
-    if !identifiers.iter().all(|id| *id == model_identifier) {
-        return Err(invalid(format!(
-            "modelIdentifier {:?} does not match --model-identifier '{model_identifier}'",
-            identifiers
-        )));
+    if let Some(me) = start_tag(text, "ModelExchange") {
+        if let Some(other) = attribute(me, "modelIdentifier").filter(|m| *m != id) {
+            return Err(invalid(format!(
+                "the ModelExchange modelIdentifier '{other}' differs from the CoSimulation one '{id}'"
+            )));
+        }
     }
-    Ok(())
+    Ok(id.to_string())
 }
 
 /// The library must be an ELF shared object (the first bytes say so).
@@ -295,36 +240,29 @@ fn check_library(path: &Path) -> Result<(), PackageError> {
     Ok(())
 }
 
+fn utf8_name(path: &Path, name: std::ffi::OsString) -> Result<String, PackageError> {
+    name.into_string().map_err(|_| PackageError::Invalid {
+        path: path.to_path_buf(),
+        reason: "file name is not UTF-8".into(),
+    })
+}
+
 /// Every regular file under `dir`, as (path on disk, path relative to `dir` with '/'),
-/// sorted so that the archive order does not depend on the file system.
-fn walk_resources(dir: &Path) -> Result<Vec<(PathBuf, String)>, PackageError> {
+/// sorted by relative path so that the archive order does not depend on the file system.
+fn walk(dir: &Path) -> Result<Vec<(PathBuf, String)>, PackageError> {
     let mut found = Vec::new();
     let mut pending = vec![(dir.to_path_buf(), String::new())];
+    let list_error = |folder: &Path, e: io::Error| PackageError::Io {
+        action: "list folder".into(),
+        path: folder.to_path_buf(),
+        source: e,
+    };
     while let Some((folder, prefix)) = pending.pop() {
-        let listing = fs::read_dir(&folder).map_err(|e| PackageError::Io {
-            action: "list resources folder".into(),
-            path: folder.clone(),
-            source: e,
-        })?;
-        for item in listing {
-            let item = item.map_err(|e| PackageError::Io {
-                action: "list resources folder".into(),
-                path: folder.clone(),
-                source: e,
-            })?;
+        for item in fs::read_dir(&folder).map_err(|e| list_error(&folder, e))? {
+            let item = item.map_err(|e| list_error(&folder, e))?;
             let path = item.path();
-            let name = item
-                .file_name()
-                .into_string()
-                .map_err(|_| PackageError::Invalid {
-                    path: path.clone(),
-                    reason: "file name is not UTF-8".into(),
-                })?;
-            let relative = if prefix.is_empty() {
-                name
-            } else {
-                format!("{prefix}/{name}")
-            };
+            let name = utf8_name(&path, item.file_name())?;
+            let relative = if prefix.is_empty() { name } else { format!("{prefix}/{name}") };
             // Follow symbolic links: metadata() of the target.
             let meta = fs::metadata(&path).map_err(|e| PackageError::Io {
                 action: "read".into(),
@@ -344,68 +282,106 @@ fn walk_resources(dir: &Path) -> Result<Vec<(PathBuf, String)>, PackageError> {
 
 /// Checks every input and lists the archive's entries in their order.
 fn plan(args: &PackageArgs) -> Result<Vec<Entry>, PackageError> {
-    require_file("model description", &args.model_description)?;
+    let dir = &args.fmu_dir;
+    match fs::metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => {
+            return Err(PackageError::Invalid {
+                path: dir.clone(),
+                reason: "--fmu-dir is not a folder".into(),
+            })
+        }
+        Err(_) => {
+            return Err(PackageError::MissingFile {
+                what: "FMU folder (--fmu-dir)",
+                path: dir.clone(),
+            })
+        }
+    }
+    // Nothing in the folder is left out silently.
+    let listing = fs::read_dir(dir).map_err(|e| PackageError::Io {
+        action: "list folder".into(),
+        path: dir.clone(),
+        source: e,
+    })?;
+    let mut unexpected = Vec::new();
+    for item in listing {
+        let item = item.map_err(|e| PackageError::Io {
+            action: "list folder".into(),
+            path: dir.clone(),
+            source: e,
+        })?;
+        let name = utf8_name(&item.path(), item.file_name())?;
+        if ![MODEL_DESCRIPTION, DOCUMENTATION, RESOURCES].contains(&name.as_str()) {
+            unexpected.push(name);
+        }
+    }
+    if !unexpected.is_empty() {
+        unexpected.sort();
+        return Err(PackageError::Invalid {
+            path: dir.clone(),
+            reason: format!(
+                "unexpected entries {unexpected:?}: an FMU folder holds only {MODEL_DESCRIPTION}, {DOCUMENTATION}/ and {RESOURCES}/"
+            ),
+        });
+    }
+
+    let model_description = dir.join(MODEL_DESCRIPTION);
+    require_file("model description", &model_description)?;
+    let id = model_identifier(&model_description)?;
+    let folder_name = dir
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.file_name().and_then(|n| n.to_str()).map(str::to_string))
+        .unwrap_or_default();
+    if id != folder_name {
+        return Err(PackageError::Invalid {
+            path: model_description,
+            reason: format!(
+                "the CoSimulation modelIdentifier '{id}' differs from the folder name '{folder_name}' (they must be equal: \
+                 the archive stores the library as binaries/{}/{id}.so)",
+                args.platform
+            ),
+        });
+    }
     require_file("library", &args.library)?;
-    check_model_description(&args.model_description, &args.model_identifier)?;
     check_library(&args.library)?;
 
     let mut entries = vec![
         Entry {
-            source: args.model_description.clone(),
-            archive_path: "modelDescription.xml".into(),
+            source: model_description,
+            archive_path: MODEL_DESCRIPTION.into(),
             unix_mode: 0o644,
         },
         Entry {
             source: args.library.clone(),
-            archive_path: format!("binaries/{}/{}.so", args.platform, args.model_identifier),
+            archive_path: format!("binaries/{}/{id}.so", args.platform),
             unix_mode: 0o755,
         },
     ];
-
-    if let Some(doc) = &args.documentation {
-        require_file("documentation", doc)?;
-        entries.push(Entry {
-            source: doc.clone(),
-            archive_path: "documentation/index.html".into(),
-            unix_mode: 0o644,
-        });
-    }
-    for extra in &args.documentation_extra {
-        require_file("documentation extra file", extra)?;
-        let name =
-            extra
-                .file_name()
-                .and_then(|n| n.to_str())
-                .ok_or_else(|| PackageError::Invalid {
-                    path: extra.clone(),
-                    reason: "documentation extra file has no UTF-8 file name".into(),
-                })?;
-        entries.push(Entry {
-            source: extra.clone(),
-            archive_path: format!("documentation/{name}"),
-            unix_mode: 0o644,
-        });
-    }
-    if let Some(dir) = &args.resources {
-        match fs::metadata(dir) {
+    for folder in [DOCUMENTATION, RESOURCES] {
+        let path = dir.join(folder);
+        match fs::metadata(&path) {
             Ok(m) if m.is_dir() => {}
             Ok(_) => {
                 return Err(PackageError::Invalid {
-                    path: dir.clone(),
-                    reason: "resources is not a folder".into(),
+                    path,
+                    reason: format!("{folder} is not a folder"),
                 })
             }
-            Err(_) => {
-                return Err(PackageError::MissingFile {
-                    what: "resources folder",
-                    path: dir.clone(),
-                })
-            }
+            Err(_) => continue,
         }
-        for (source, relative) in walk_resources(dir)? {
+        let files = walk(&path)?;
+        if folder == DOCUMENTATION && !files.iter().any(|(_, rel)| rel == "index.html") {
+            return Err(PackageError::MissingFile {
+                what: "documentation entry point (FMI 2.0 §2.3)",
+                path: path.join("index.html"),
+            });
+        }
+        for (source, relative) in files {
             entries.push(Entry {
                 source,
-                archive_path: format!("resources/{relative}"),
+                archive_path: format!("{folder}/{relative}"),
                 unix_mode: 0o644,
             });
         }
@@ -487,40 +463,23 @@ fn write_archive(entries: &[Entry], out: &Path) -> Result<u64, PackageError> {
         })
 }
 
-fn run(args: &[String]) -> Result<(), PackageError> {
-    let args = match parse_args(args)? {
-        Parsed::Help => {
-            print!("{USAGE}");
-            return Ok(());
-        }
-        Parsed::Run(a) => a,
-    };
-    let entries = plan(&args)?;
-    let size = write_archive(&entries, &args.out)?;
-    eprintln!(
-        "package-fmu: wrote {} ({} files, {} bytes)",
-        args.out.display(),
-        entries.len(),
-        size
-    );
-    for entry in &entries {
-        eprintln!("  {}", entry.archive_path);
-    }
-    Ok(())
-}
-
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e @ PackageError::Usage(_)) => {
-            eprintln!("package-fmu: {e}");
-            ExitCode::from(2)
+    let args: PackageArgs = cli::parse();
+    let written = plan(&args).and_then(|entries| Ok((write_archive(&entries, &args.out)?, entries)));
+    match written {
+        Ok((size, entries)) => {
+            eprintln!(
+                "package-fmu: wrote {} ({} files, {} bytes)",
+                args.out.display(),
+                entries.len(),
+                size
+            );
+            for entry in &entries {
+                eprintln!("  {}", entry.archive_path);
+            }
+            ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("package-fmu: error: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => cli::run_failed(format!("package-fmu: {e}")),
     }
 }
 
@@ -528,58 +487,171 @@ fn main() -> ExitCode {
 mod tests {
     use super::*;
 
-    fn strings(v: &[&str]) -> Vec<String> {
-        v.iter().map(|s| s.to_string()).collect()
+    /// The first bytes of an ELF shared object (e_type = ET_DYN at offset 16): enough for
+    /// `check_library`.
+    fn fake_library(dir: &Path) -> PathBuf {
+        let mut bytes = b"\x7fELF\x02\x01\x01\0\0\0\0\0\0\0\0\0".to_vec();
+        bytes.extend_from_slice(&3u16.to_le_bytes());
+        bytes.extend_from_slice(b"rest of the library");
+        let path = dir.join("libfake.so");
+        fs::write(&path, bytes).unwrap();
+        path
     }
 
+    fn model_description(id: &str) -> String {
+        format!(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription\n  fmiVersion=\"2.0\"\n  modelName=\"{id}\"\n  \
+             guid=\"{{0}}\">\n  <CoSimulation\n    modelIdentifier=\"{id}\"\n    canHandleVariableCommunicationStepSize=\"true\"/>\n\
+             </fmiModelDescription>\n"
+        )
+    }
+
+    /// An FMU folder `<root>/<folder>/` whose model description names `id`, with
+    /// documentation (index.html, a figure, a subfolder) and a resources tree.
+    fn fmu_folder(root: &Path, folder: &str, id: &str) -> PathBuf {
+        let dir = root.join(folder);
+        fs::create_dir_all(dir.join("documentation/figures")).unwrap();
+        fs::create_dir_all(dir.join("resources/tables")).unwrap();
+        fs::write(dir.join("modelDescription.xml"), model_description(id)).unwrap();
+        fs::write(dir.join("documentation/index.html"), "<html></html>").unwrap();
+        fs::write(dir.join("documentation/b.png"), [1u8, 2, 3]).unwrap();
+        fs::write(dir.join("documentation/a.png"), [4u8, 5]).unwrap();
+        fs::write(dir.join("documentation/figures/c.svg"), "<svg/>").unwrap();
+        fs::write(dir.join("resources/z.csv"), "1,2\n").unwrap();
+        fs::write(dir.join("resources/tables/a.csv"), "3,4\n").unwrap();
+        dir
+    }
+
+    fn args(dir: &Path, library: &Path, out: &Path) -> PackageArgs {
+        PackageArgs::try_parse_from([
+            "package-fmu".as_ref(),
+            "--fmu-dir".as_ref(),
+            dir.as_os_str(),
+            "--library".as_ref(),
+            library.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ])
+        .unwrap()
+    }
+
+    fn archive_names(path: &Path) -> Vec<String> {
+        let archive = zip::ZipArchive::new(fs::File::open(path).unwrap()).unwrap();
+        archive.file_names().map(str::to_string).collect::<Vec<_>>()
+    }
+
+    /// Truth: FMI 2.0 §2.3 — the library is binaries/<platform>/<modelIdentifier>.so, so a
+    /// model description whose modelIdentifier is not the folder name is refused, naming both.
     #[test]
-    fn parses_all_flags() {
-        let parsed = parse_args(&strings(&[
-            "--model-identifier",
-            "DynamicStall",
-            "--library",
-            "a.so",
-            "--model-description",
-            "md.xml",
-            "--documentation",
-            "d.html",
-            "--documentation-extra",
-            "x.png",
-            "y.png",
-            "--resources=res",
-            "--out",
-            "o.fmu",
-        ]))
-        .unwrap();
-        let Parsed::Run(a) = parsed else {
-            panic!("expected Run")
-        };
-        assert_eq!(a.model_identifier, "DynamicStall");
+    fn refuses_identifier_that_differs_from_the_folder() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = fmu_folder(tmp.path(), "DynamicStall", "AirfoilSection");
+        let library = fake_library(tmp.path());
+        let out = tmp.path().join("out.fmu");
+        let e = plan(&args(&dir, &library, &out)).unwrap_err().to_string();
+        assert!(e.contains("'AirfoilSection'") && e.contains("'DynamicStall'"), "{e}");
+        assert!(!out.exists());
+    }
+
+    /// Truth: FMI 2.0 §2.3 layout — modelDescription.xml at the top, the library under
+    /// binaries/linux64/<ID>.so, documentation/ and resources/ trees as in the folder; the
+    /// order is fixed by this tool (description, binary, documentation, resources, each tree
+    /// sorted by path); the stored bytes are the files' bytes.
+    #[test]
+    fn archive_listing_and_contents() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = fmu_folder(tmp.path(), "Demo_1", "Demo_1");
+        let library = fake_library(tmp.path());
+        let out = tmp.path().join("fmu/Demo_1.fmu");
+        let a = args(&dir, &library, &out);
+        let entries = plan(&a).unwrap();
+        write_archive(&entries, &out).unwrap();
         assert_eq!(
-            a.documentation_extra,
-            vec![PathBuf::from("x.png"), PathBuf::from("y.png")]
+            archive_names(&out),
+            [
+                "modelDescription.xml",
+                "binaries/linux64/Demo_1.so",
+                "documentation/a.png",
+                "documentation/b.png",
+                "documentation/figures/c.svg",
+                "documentation/index.html",
+                "resources/tables/a.csv",
+                "resources/z.csv",
+            ]
         );
-        assert_eq!(a.resources, Some(PathBuf::from("res")));
-        assert_eq!(a.platform, "linux64");
+        let mut archive = zip::ZipArchive::new(fs::File::open(&out).unwrap()).unwrap();
+        for (name, source) in [
+            ("binaries/linux64/Demo_1.so", library.clone()),
+            ("modelDescription.xml", dir.join("modelDescription.xml")),
+            ("resources/tables/a.csv", dir.join("resources/tables/a.csv")),
+        ] {
+            let mut stored = Vec::new();
+            io::Read::read_to_end(&mut archive.by_name(name).unwrap(), &mut stored).unwrap();
+            assert_eq!(stored, fs::read(source).unwrap(), "{name}");
+        }
+        assert!(!tmp.path().join("fmu/Demo_1.fmu.partial").exists());
+    }
+
+    /// Truth: the same inputs written twice (and from a copy of the folder, whose files
+    /// have other timestamps) give the same bytes.
+    #[test]
+    fn two_runs_give_the_same_bytes() {
+        let tmp = tempfile::tempdir().unwrap();
+        let library = fake_library(tmp.path());
+        let first = fmu_folder(&tmp.path().join("one"), "Same", "Same");
+        let out1 = tmp.path().join("1.fmu");
+        write_archive(&plan(&args(&first, &library, &out1)).unwrap(), &out1).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1100));
+        let second = fmu_folder(&tmp.path().join("two"), "Same", "Same");
+        let out2 = tmp.path().join("2.fmu");
+        write_archive(&plan(&args(&second, &library, &out2)).unwrap(), &out2).unwrap();
+        let out3 = tmp.path().join("3.fmu");
+        write_archive(&plan(&args(&first, &library, &out3)).unwrap(), &out3).unwrap();
+        let bytes = fs::read(&out1).unwrap();
+        assert_eq!(bytes, fs::read(&out2).unwrap());
+        assert_eq!(bytes, fs::read(&out3).unwrap());
+    }
+
+    /// Truth: FMI 2.0 §2.3 — documentation/index.html is the documentation's entry point;
+    /// a stray file in the folder would not be packaged, so it is refused.
+    #[test]
+    fn refuses_missing_index_and_stray_files() {
+        let tmp = tempfile::tempdir().unwrap();
+        let library = fake_library(tmp.path());
+        let out = tmp.path().join("x.fmu");
+        let dir = fmu_folder(tmp.path(), "NoIndex", "NoIndex");
+        fs::remove_file(dir.join("documentation/index.html")).unwrap();
+        let e = plan(&args(&dir, &library, &out)).unwrap_err().to_string();
+        assert!(e.contains("index.html"), "{e}");
+        let dir = fmu_folder(tmp.path(), "Stray", "Stray");
+        fs::write(dir.join("notes.txt"), "x").unwrap();
+        let e = plan(&args(&dir, &library, &out)).unwrap_err().to_string();
+        assert!(e.contains("notes.txt"), "{e}");
+    }
+
+    /// Truth: the repository's own FMU folders name their folder as modelIdentifier.
+    #[test]
+    fn repository_folders_have_matching_identifiers() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../modelDescription");
+        let mut n = 0;
+        for item in fs::read_dir(&root).unwrap() {
+            let dir = item.unwrap().path();
+            if dir.join(MODEL_DESCRIPTION).is_file() {
+                let id = model_identifier(&dir.join(MODEL_DESCRIPTION)).unwrap();
+                assert_eq!(dir.file_name().unwrap().to_str(), Some(id.as_str()));
+                n += 1;
+            }
+        }
+        assert!(n >= 2, "{n} FMU folders under {}", root.display());
     }
 
     #[test]
-    fn rejects_missing_and_unknown_arguments() {
-        let missing = parse_args(&strings(&["--library", "a.so"])).unwrap_err();
-        assert!(
-            missing.to_string().contains("--model-identifier"),
-            "{missing}"
-        );
-        let unknown = parse_args(&strings(&["--frobnicate"])).unwrap_err();
-        assert!(unknown.to_string().contains("--frobnicate"), "{unknown}");
-        let no_value = parse_args(&strings(&["--out"])).unwrap_err();
-        assert!(
-            no_value.to_string().contains("--out needs a value"),
-            "{no_value}"
-        );
-        let twice = parse_args(&strings(&["--out", "a", "--out", "b"])).unwrap_err();
-        assert!(twice.to_string().contains("twice"), "{twice}");
-        let bad_id = parse_args(&strings(&["--model-identifier", "a-b"])).unwrap_err();
-        assert!(bad_id.to_string().contains("C identifier"), "{bad_id}");
+    fn attributes_and_identifiers() {
+        let tag = start_tag("<a><CoSimulationX/><CoSimulation\n  modelIdentifier = 'X1' >", "CoSimulation").unwrap();
+        assert_eq!(attribute(tag, "modelIdentifier"), Some("X1"));
+        assert_eq!(attribute(" xmodelIdentifier=\"no\"", "modelIdentifier"), None);
+        assert!(is_c_identifier("Dynamic_Stall2") && !is_c_identifier("2a") && !is_c_identifier("a-b"));
+        assert_eq!(platform_name("linux64"), Ok("linux64".into()));
+        assert!(platform_name("../x").is_err() && platform_name("").is_err());
     }
 }

@@ -1,13 +1,13 @@
 """The validation of the DynamicStall FMU against the paper's Section III.A and against
 Theodorsen's theory: case definitions, the runs through the FMU, the reference theory
-and the measured loops. Shared by tests/python/test_theodorsen.py,
-tests/python/test_paper_cases.py and scripts/validate (which plots and tabulates).
+and the measured loops. Shared by scripts/validate (dynstall.validate, which plots and
+tabulates) and the tests tests/python/test_theodorsen.py and test_paper_cases.py.
 
 Source: V. Laxman & C. Venkatesan, J. Aircraft 44(4), 2007 ("the paper"), Section III.A
 and Figs. 2–7; measured NACA 0012 loops of McAlister et al. (1982), data/mcalister1982/.
 Every run drives the packaged FMU through fmpy's FMU2Slave with rates=inputs and the
 exact analytic rates, reading the outputs right after the inputs of each instant are set
-(conftest.run_motion), so the outputs belong to that instant exactly.
+(dynstall.motion.run_motion), so the outputs belong to that instant exactly.
 
 Reading of τ = Vt/b when V varies (Figs. 5–7): τ = V0 t/b with the MEAN velocity V0,
 i.e. every motion is harmonic in t at ω = k V0/b (k = 0.314 for Figs. 5–6). See
@@ -19,17 +19,16 @@ from __future__ import annotations
 import csv
 import math
 import pathlib
-import tempfile
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 from scipy.special import hankel2
 
-import conftest
-from conftest import Motion, run_motion
+from .fmu import Fmu
+from .motion import Motion, fit_harmonics, run_motion
+from .paths import REPO
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
 DATA_DIR = REPO / "data" / "mcalister1982"
 DEG = math.pi / 180.0
 
@@ -48,28 +47,8 @@ SETTLE_TAU = 25.0 / SLOWEST_DECAY_PER_TAU
 
 
 # --------------------------------------------------------------------------- FMU access
-
-
-class Fmu:
-    """The packaged FMU, unzipped once, and a factory of initialized instances."""
-
-    def __init__(self, fmu_path: pathlib.Path = conftest.FMU_PATH, unzip_dir=None,
-                 model_description=None):
-        from fmpy import extract, read_model_description
-
-        self.path = pathlib.Path(fmu_path)
-        if not self.path.is_file():
-            raise FileNotFoundError(f"{self.path} not found: build it with scripts/build-fmu")
-        self.md = model_description or read_model_description(str(self.path))
-        if unzip_dir is None:
-            self._tmp = tempfile.TemporaryDirectory(prefix="DynamicStall_validation_")
-            unzip_dir = extract(str(self.path), self._tmp.name)
-        self.unzip_dir = pathlib.Path(unzip_dir)
-
-    def instance(self, params: dict, start_inputs: dict | None = None) -> conftest.Instance:
-        inst = conftest.Instance(self.unzip_dir, self.md)
-        inst.initialize(params, start_inputs or {})
-        return inst
+# `Fmu` (dynstall.fmu): the packaged FMU, unzipped once, and a factory of initialized
+# instances, `Fmu(path).instance(params, start_inputs)`.
 
 
 # --------------------------------------------------------------------------- motions
@@ -537,7 +516,7 @@ def theodorsen_response(fmu: Fmu, model: str, motion_kind: str, k: float,
     n = run.steps_per_cycle
     t = run.time[-2 * n - 1:-1]
     cl = run["CL"][-2 * n - 1:-1]
-    harmonics, _ = conftest.fit_harmonics(t, cl, omega, 1)
+    harmonics, _ = fit_harmonics(t, cl, omega, 1)
     cl_fmu = harmonics[1]
     slope = appendix_lift_slope_per_rad(airfoil, mach)
     cl_th = theodorsen_cl(k, theta_hat, h_hat_over_b, slope)

@@ -38,6 +38,8 @@ repeated sweeps until the interface converges; in the implicit coupling at every
 FMU's direct-feedthrough outputs at t + H see the guessed end inputs, so the loop closes
 through the same iteration); the explicit coupling lags it by one sweep.
 
+A set-up the FMUs refuse (unknown variables, parameters or start values refused in
+initialization) raises CoSimulationError before any step: it is never a divergence.
 A run never raises because the simulated system misbehaves: an FMI error, a non-finite value
 or a value past its divergence limit ends it, and the result says when and why.
 """
@@ -48,65 +50,21 @@ import math
 import os
 import shutil
 import tempfile
-from ctypes import byref
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Sequence, Union
 
 import numpy as np
-from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2Integer,
-    fmi2Real,
-    fmi2ValueReference,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
-from fmpy import calloc, free
+from fmpy.fmi2 import fmi2Integer, fmi2Real, fmi2ValueReference
+
+from ..fmu import Fmu as _Package
+from ..fmu import FmuVariableError, status_name
 
 Signal = Callable[[float], float]
 Source = Union[str, Signal]
 
-STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-
-# --------------------------------------------------------------------------- logging
-
-# fmpy's native logger proxy formats the printf-style message; one Python callback per
-# process files every message under its instance name.
-_messages: dict[str, list[tuple[int, str, str]]] = {}
-
-
-def _log(component_environment, instance_name, status, category, message):
-    name = instance_name.decode("utf-8", "replace") if instance_name else ""
-    text = message.decode("utf-8", "replace") if message else ""
-    cat = category.decode("utf-8", "replace") if category else ""
-    kept = _messages.setdefault(name, [])
-    kept.append((int(status), cat, text))
-    if len(kept) > 200:  # the last messages are what a failure report needs
-        del kept[:100]
-
-
-_LOGGER = fmi2CallbackLoggerTYPE(_log)
-_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
-_FREE = fmi2CallbackFreeMemoryTYPE(free)
-
-
-def _callbacks() -> fmi2CallbackFunctions:
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = _LOGGER
-    callbacks.allocateMemory = _ALLOCATE
-    callbacks.freeMemory = _FREE
-    try:
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(byref(callbacks))
-    except Exception:  # no native proxy: the unformatted message still arrives
-        pass
-    return callbacks
-
+# Logging: the package's FMU helper (dynstall.fmu) files every message under its instance
+# name; a slave keeps its last 200 (what a failure report needs).
 
 _counter = 0
 
@@ -204,27 +162,24 @@ class _Slave:
         self.spec = spec
         path = spec.path
         if os.path.isdir(path):
-            self.unzipdir = path
+            unzip_dir = None
+        elif os.path.isfile(path):
+            unzip_dir = os.path.join(workdir, spec.name)
         else:
-            if not os.path.isfile(path):
-                raise CoSimulationError(f"{spec.name}: FMU {path} not found")
-            self.unzipdir = extract(path, unzipdir=os.path.join(workdir, spec.name))
-        self.md = read_model_description(self.unzipdir)
+            raise CoSimulationError(f"{spec.name}: FMU {path} not found")
+        self.package = _Package(path, unzip_dir=unzip_dir)
+        self.unzipdir = str(self.package.unzip_dir)
+        self.md = self.package.md
         if self.md.coSimulation is None:
             raise CoSimulationError(f"{spec.name}: {path} is not a Co-Simulation FMU")
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.can_interpolate = bool(self.md.coSimulation.canInterpolateInputs)
         self.can_save_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
-        self.instance_name = _unique(spec.name)
-        self.fmu = FMU2Slave(
-            guid=self.md.guid,
-            unzipDirectory=self.unzipdir,
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=self.instance_name,
-        )
-        self.callbacks = _callbacks()
         # loggingOn = false: only the status categories (warning, discard, error, fatal) log.
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=False)
+        self.instance = self.package.new(name=_unique(spec.name), logging_on=False, keep_last=200,
+                                         label=spec.name)
+        self.instance_name = self.instance.name
+        self.fmu = self.instance.fmu
         self.alive = True
         self.component = self.fmu.component
         dll = self.fmu.dll
@@ -234,30 +189,16 @@ class _Slave:
         self._do_step = dll.fmi2DoStep
 
     def vr(self, name: str) -> int:
-        v = self.vars.get(name)
-        if v is None:
-            raise CoSimulationError(f"{self.spec.name} has no variable {name!r}")
-        return v.valueReference
+        try:
+            return self.instance.vr(name)
+        except FmuVariableError as e:
+            raise CoSimulationError(str(e)) from None
 
     def set_parameter(self, name: str, value):
-        v = self.vars.get(name)
-        if v is None:
-            raise CoSimulationError(f"{self.spec.name} has no variable {name!r}")
-        if v.type == "Real":
-            self.fmu.setReal([v.valueReference], [float(value)])
-        elif v.type in ("Integer", "Enumeration"):
-            if isinstance(value, str):
-                items = {i.name: int(i.value) for i in v.declaredType.items} if v.declaredType else {}
-                if value not in items:
-                    raise CoSimulationError(f"{self.spec.name}.{name}: no item {value!r} (items: {list(items)})")
-                value = items[value]
-            self.fmu.setInteger([v.valueReference], [int(value)])
-        elif v.type == "Boolean":
-            self.fmu.setBoolean([v.valueReference], [bool(value)])
-        elif v.type == "String":
-            self.fmu.setString([v.valueReference], [str(value)])
-        else:
-            raise CoSimulationError(f"{self.spec.name}.{name}: unsupported type {v.type}")
+        try:
+            self.instance.set(name, value)
+        except FmuVariableError as e:
+            raise CoSimulationError(str(e)) from None
 
     def _check(self, function: str, status: int):
         if status > 1:
@@ -277,22 +218,13 @@ class _Slave:
         self._check("fmi2DoStep", self._do_step(self.component, t, h, 0))
 
     def messages(self, min_status: int = 2) -> list[str]:
-        return [f"[{STATUS_NAMES[s] if 0 <= s < 6 else s}] {t}" for s, _, t in _messages.get(self.instance_name, [])
-                if s >= min_status]
+        return [f"[{status_name(s)}] {t}" for s, _, t in self.instance.messages if s >= min_status]
 
     def free(self):
         if not self.alive:
             return
         self.alive = False
-        try:
-            self.fmu.terminate()
-        except Exception:
-            pass
-        try:
-            self.fmu.freeInstance()
-        except Exception:
-            pass
-        _messages.pop(self.instance_name, None)
+        self.instance.free()
 
 
 class _Read:
@@ -643,8 +575,14 @@ class CoSimulation:
                 except Exception:
                     pass
 
-    def run(self, stop_time: float) -> Result:
-        """Runs from the start time to `stop_time` (rounded to whole steps)."""
+    def run(self, stop_time: float, progress: Callable[[int], None] | None = None,
+            progress_every: int = 100) -> Result:
+        """Runs from the start time to `stop_time` (rounded to whole steps).
+
+        A failure of the set-up — an FMU that cannot be instantiated, or that refuses its
+        parameters or start values in initialization — raises CoSimulationError: it is never
+        reported as a divergence. `progress(n)`, if given, is called with the number of steps
+        done since its last call, every `progress_every` steps and at the end."""
         n_steps = int(round((stop_time - self.start_time) / self.step))
         rows = {"time": []}
         for ref in self.record:
@@ -656,7 +594,8 @@ class CoSimulation:
         worst = 0.0
         self.initial_sweeps = 0
         self.sweeps = 0
-        workdir = tempfile.mkdtemp(prefix="dscosim-")
+        reported = 0
+        workdir = tempfile.mkdtemp(prefix="dynstall-cosim-")
         t = self.start_time
         try:
             try:
@@ -667,6 +606,15 @@ class CoSimulation:
                 raise CoSimulationError(f"cannot instantiate the FMUs: {e}") from e
             try:
                 u_now = self._initialize()
+            except CoSimulationError:
+                raise
+            except _Diverged as e:
+                raise CoSimulationError(f"the start values are not usable: {e}") from None
+            except Exception as e:  # refused parameters or start values: a set-up error
+                detail = "; ".join(m for s in self.slaves.values() for m in s.messages()[-3:])
+                raise CoSimulationError(f"initialization failed: {type(e).__name__}: {e}"
+                                        + (f" — {detail}" if detail else "")) from None
+            try:
                 self._update_peaks(u_now)
                 self.feedback = self._feedback()
                 self._check_limits(t)
@@ -686,6 +634,9 @@ class CoSimulation:
                     self._update_peaks(u_now)
                     self._check_limits(t)
                     self._record(t, rows)
+                    if progress is not None and (k + 1) % progress_every == 0:
+                        progress(k + 1 - reported)
+                        reported = k + 1
             except _Diverged as e:
                 diverged_at, reason = t, str(e)
             except CoSimulationError:
@@ -697,6 +648,8 @@ class CoSimulation:
             for s in getattr(self, "slaves", {}).values():
                 s.free()
             shutil.rmtree(workdir, ignore_errors=True)
+        if progress is not None and n_steps > reported:
+            progress(n_steps - reported)  # a diverged run's remaining steps count as done
         values = {ref: np.asarray(rows[ref], dtype=float) for ref in self.record}
         return Result(
             time=np.asarray(rows["time"], dtype=float),

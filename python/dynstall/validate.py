@@ -1,36 +1,60 @@
-#!/usr/bin/env python3
-"""The validation of the DynamicStall FMU: figures and tables of docs/validation/.
+"""The validation of the DynamicStall FMU: the figures the FMU carries and docs/validation/.
 
 Drives the packaged FMU (target/fmu/DynamicStall.fmu) through fmpy with the cases of
-tests/python/validation_cases.py — every validation case of Section III.A of Laxman &
-Venkatesan (2007) (Figs. 2–7) and the attached-flow comparison with Theodorsen's theory —
-and writes docs/validation/<figure>.png, docs/validation/summary.md (every number in it
-measured by this run) and the figures the FMU carries, docs/fmu/DynamicStall/
-validation_<figure>.png. Run it through scripts/validate, which builds the FMU first and
-packages the figures into it afterwards.
+dynstall.cases (python/dynstall/cases.py) — every validation case of Section III.A of
+Laxman & Venkatesan (2007) (Figs. 2–7) and the attached-flow comparison with Theodorsen's
+theory — and writes the figures, once, into the FMU's documentation folder
+(modelDescription/DynamicStall/documentation/validation_<figure>.png, which scripts/build-fmu
+packages), docs/validation/summary.md (every number in it measured by this run; it links the
+figures there) and docs/validation/summary.json (the same numbers, unrounded, machine-readable).
+Nothing written depends on the date or the run time: run twice on an unchanged tree, the files
+are byte for byte the same.
+
+--check recomputes every number (no file is written) and compares it with the committed
+summary.json: a number has moved when |new − committed| > 1e-6·|committed| + 1e-9 (the results
+are deterministic; the tolerance only absorbs a last-digit change of a libm). Exit 1 lists each
+number that moved; exit 0 when none did.
+
+Run it through scripts/validate, which builds the FMU first and packages the figures into it
+afterwards (console script: dynstall-validate).
 """
 
 from __future__ import annotations
 
-import argparse
-import datetime
+import json
 import math
+import os
 import pathlib
-import shutil
 import sys
-import time
 
 import numpy as np
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests" / "python"))
+from . import cases as vc
+from .cli import ArgumentParser, Progress, fail, prog_name
+from .fmu import Fmu
+from .paths import DEFAULT_FMU, REPO
 
-import matplotlib  # noqa: E402
+PROG = prog_name("dynstall-validate")
+#: a committed number has moved when |new − committed| > RTOL·|committed| + ATOL
+CHECK_RTOL = 1e-6
+CHECK_ATOL = 1e-9
+FIGURE_PREFIX = "validation_"
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+_plt = None
 
-import validation_cases as vc  # noqa: E402
+
+def pyplot():
+    """matplotlib's pyplot on the Agg backend (imported when the figures are drawn)."""
+    global _plt
+    if _plt is None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        _plt = plt
+    return _plt
+
 
 MODEL_STYLE = {
     "modified": dict(color="#1f4e9c", lw=1.8, ls="-", label="modified model (Eqs. 16–18, 4–7)"),
@@ -92,24 +116,37 @@ def note(ax, text):
     ax.text(0.02, 0.02, text, transform=ax.transAxes, fontsize=7, color="#555555", va="bottom")
 
 
+def shown(path: pathlib.Path) -> str:
+    """A path as the user reads it: relative to the repository when inside it."""
+    try:
+        return str(pathlib.Path(path).resolve().relative_to(REPO))
+    except ValueError:
+        return str(path)
+
+
 def save(fig, out_dir: pathlib.Path, stem: str, written: list):
-    path = out_dir / f"{stem}.png"
-    fig.savefig(path, dpi=100)
+    """Writes FIGURE_PREFIX + stem + .png, deterministically: no Software or date chunk
+    (matplotlib's PNG metadata), then a 128-colour palette (a third of the size, no visible
+    loss for line plots), saved by Pillow without any metadata."""
+    plt = pyplot()
+    path = out_dir / f"{FIGURE_PREFIX}{stem}.png"
+    fig.savefig(path, dpi=100, metadata={"Software": None})
     plt.close(fig)
-    # a 128-colour palette: a third of the size, no visible loss for line plots
     from PIL import Image
 
     with Image.open(path) as image:
-        image.convert("RGB").quantize(colors=128, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+        quantized = image.convert("RGB").quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+    quantized.info = {}
+    quantized.save(path, optimize=True)
     written.append(path)
-    print(f"  wrote {path.relative_to(REPO)}")
+    print(f"  wrote {shown(path)}", file=sys.stderr)
 
 
 # --------------------------------------------------------------------------- figures
 
 
 def figure_theodorsen(responses, out_dir, written):
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3), sharey=True)
+    fig, axes = pyplot().subplots(1, 2, figsize=(11, 4.3), sharey=True)
     ks = np.geomspace(0.005, 2.0, 400)
     c_exact = np.array([vc.theodorsen_c(k) for k in ks])
     for ax, motion in zip(axes, ("pitch", "plunge")):
@@ -124,12 +161,12 @@ def figure_theodorsen(responses, out_dir, written):
                     label=f"FMU, {model}: lift error vs Theodorsen (slope ∂CzL/∂θ)")
             if motion == "pitch":
                 ax.plot([r.k for r in rs], [r.delta_c_sigma for r in rs], "s", mfc="none", color=color,
-                        label=f"FMU, {model}: vs Theodorsen with σ on bθ̇")
+                        label=f"FMU, {model}: vs Theodorsen with σ on " + r"$b\dot{\theta}$")
         for bound, model in ((0.029, "modified"), (0.058, "petot")):
             ax.axhline(bound, color=MODEL_STYLE[model]["color"], lw=0.6, ls=":")
         ax.set_xscale("log")
         ax.set_xlabel("reduced frequency k = ωb/V (–)")
-        ax.set_title(f"{motion} (θ̂ = 1° about c/4)" if motion == "pitch" else "plunge (ḣ/V amplitude 1°)",
+        ax.set_title(f"{motion} (θ̂ = 1° about c/4)" if motion == "pitch" else r"plunge ($\dot{h}/V$ amplitude 1°)",
                      fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("|ΔC| = |CL − CL_Theodorsen| / |slope·Q/V| (–)")
@@ -140,7 +177,7 @@ def figure_theodorsen(responses, out_dir, written):
 
 
 def figure_fig2(runs, out_dir, written):
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = pyplot().subplots(figsize=(7, 5))
     loop = vc.read_measured("frame9217")
     ax.plot(loop.cl[:, 0], loop.cl[:, 1], **MEASURED_STYLE,
             label="measured, McAlister et al. 1982, frame 9217 (M = 0.290, k = 0.098)")
@@ -154,7 +191,7 @@ def figure_fig2(runs, out_dir, written):
 
 def figure_fig3(runs, out_dir, written):
     for letter, (frame, mach, k_frame, k) in zip("abc", reversed(vc.FRAMES)):
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+        fig, axes = pyplot().subplots(1, 3, figsize=(15, 4.6))
         loop = vc.read_measured(frame)
         for ax, name, data in zip(axes, ("CL", "CM", "CD"), (loop.cl, loop.cm, loop.cd)):
             ax.plot(data[:, 0], data[:, 1], **MEASURED_STYLE,
@@ -169,10 +206,10 @@ def figure_fig3(runs, out_dir, written):
 
 
 def figure_fig4(runs, out_dir, written):
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+    fig, axes = pyplot().subplots(2, 2, figsize=(11, 8))
     for row, (key, xlabel, what) in enumerate((
             ("naca23010_pitch", "angle of attack θ (deg)", "a) pitch θ = 0.06 + 5.05 sin(0.125τ) deg"),
-            ("naca23010_plunge", "effective angle θ_eff = θ + ḣ/V (deg)",
+            ("naca23010_plunge", r"effective angle $\theta_{eff} = \theta + \dot{h}/V$ (deg)",
              "b) plunge θ_eff = 0.26 + 3.10 sin(0.125τ) deg"))):
         for col, name in enumerate(("CL", "CM")):
             ax = axes[row, col]
@@ -187,7 +224,7 @@ def figure_fig4(runs, out_dir, written):
 
 
 def figure_fig5(runs, tau_runs, out_dir, written):
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8.4))
+    fig, axes = pyplot().subplots(2, 2, figsize=(11, 8.4))
     for ax, letter, (theta0, phi) in zip(axes.flat, "abcd", ((6, 0), (6, 180), (12, 0), (12, 180))):
         key = f"pulsating_theta{theta0}_phi{phi}"
         for model in ("modified", "petot"):
@@ -204,7 +241,7 @@ def figure_fig5(runs, tau_runs, out_dir, written):
 
 
 def figure_fig6(runs, out_dir, written):
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True)
+    fig, axes = pyplot().subplots(1, 2, figsize=(12, 4.8), sharey=True)
     for ax, (prefix, what) in zip(axes, (("steady6", "a) pitching, V = 6 m/s"),
                                          ("pulsating", "b) pitching in V = 6[1 + 0.356 cos(0.314τ)] m/s"))):
         for theta0, color in ((6, "#2e8b57"), (12, "#1f4e9c")):
@@ -222,14 +259,14 @@ def figure_fig6(runs, out_dir, written):
 
 
 def figure_fig7(runs, out_dir, written):
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8.4))
+    fig, axes = pyplot().subplots(2, 3, figsize=(15, 8.4))
     for row, theta0 in enumerate((6, 12)):
         for col, name in enumerate(("CL", "CM", "CD")):
             ax = axes[row, col]
             for model in ("modified", "petot"):
                 plot_loop(ax, runs[(f"combined_theta{theta0}", model)], name)
             ax.set_title(f"{'ab'[row]}) θ0 = {theta0} deg", fontsize=9.5)
-            finish(ax, "effective angle θ_eff = θ + ḣ/V (deg)", name)
+            finish(ax, r"effective angle $\theta_{eff} = \theta + \dot{h}/V$ (deg)", name)
     fig.suptitle("Fig. 7 — NACA 0012, θ = θ0 + 6 cos(25t) deg, h = 0.42 sin(25t) m, "
                  "V = 100 + 39.6 cos(25t) m/s, b = 0.2 m (k = 0.05), M = V/330", fontsize=10.5)
     figure_legend(fig, bottom=0.05)
@@ -245,68 +282,206 @@ def md_table(header, rows):
     return "\n".join(lines)
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--fmu", default=str(REPO / "target" / "fmu" / "DynamicStall.fmu"))
-    parser.add_argument("--out", default=str(REPO / "docs" / "validation"))
-    parser.add_argument("--fmu-docs", default=str(REPO / "docs" / "fmu" / "DynamicStall"),
-                        help="folder of the figures the FMU carries (scripts/build-fmu packages it)")
-    parser.add_argument("--points-per-cycle", type=int, default=1440,
-                        help="communication points per cycle of the plotted runs")
-    args = parser.parse_args(argv)
+def build_parser() -> ArgumentParser:
+    p = ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="the DynamicStall FMU")
+    p.add_argument("--out", default=str(REPO / "docs" / "validation"),
+                   help="folder of summary.md and summary.json")
+    p.add_argument("--fmu-docs", default=str(REPO / "modelDescription" / "DynamicStall" / "documentation"),
+                   help=f"folder of the figures, {FIGURE_PREFIX}<figure>.png: the FMU's documentation/ "
+                        "(scripts/build-fmu packages it)")
+    p.add_argument("--points-per-cycle", type=int, default=1440,
+                   help="communication points per cycle of the plotted runs, 1 (>= 1; the paper's step "
+                        "is used where it is finer)")
+    p.add_argument("--check", action="store_true",
+                   help="recompute and compare with the committed summary.json (tolerance "
+                        f"|new − committed| <= {CHECK_RTOL:g}·|committed| + {CHECK_ATOL:g}); writes nothing; "
+                        "exit 1 when a number moved")
+    p.add_argument("--no-build", action="store_true",
+                   help="scripts/validate only: use the FMU as it is (no build before, no repackaging after)")
+    return p
 
-    started = time.time()
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    parser.check_at_least("--points-per-cycle", args.points_per_cycle, 1)
     out_dir, fmu_docs = pathlib.Path(args.out), pathlib.Path(args.fmu_docs)
+    committed = out_dir / "summary.json"
+    if args.check and not committed.is_file():
+        parser.bad("--check", f"{shown(committed)} not found: nothing to compare with (run scripts/validate first)")
+    parser.arguments_checked()
+    if not pathlib.Path(args.fmu).is_file():
+        parser.bad("--fmu", f"{args.fmu} not found (build it with scripts/build-fmu)")
+    try:
+        with Fmu(pathlib.Path(args.fmu)) as fmu:
+            m = measure(fmu, args.points_per_cycle)
+    except Exception as e:  # an FMU that refuses a case: the reason, no traceback
+        return fail(PROG, f"a validation run failed: {type(e).__name__}: {e}")
+    numbers = collect_numbers(m)
+    if args.check:
+        return check_numbers(numbers, json.loads(committed.read_text()), committed)
+
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu_docs.mkdir(parents=True, exist_ok=True)
-    fmu = vc.Fmu(pathlib.Path(args.fmu))
-    ppc = args.points_per_cycle
+    print(f"{PROG}: figures", file=sys.stderr)
+    written: list[pathlib.Path] = []
+    runs, tau_runs = m["runs"], m["tau_runs"]
+    figure_theodorsen(m["responses"], fmu_docs, written)
+    figure_fig2(runs, fmu_docs, written)
+    figure_fig3(runs, fmu_docs, written)
+    figure_fig4(runs, fmu_docs, written)
+    figure_fig5(runs, tau_runs, fmu_docs, written)
+    figure_fig6(runs, fmu_docs, written)
+    figure_fig7(runs, fmu_docs, written)
+    stems = [p.name[len(FIGURE_PREFIX):-len(".png")] for p in written]
+    assert sorted(stems) == sorted(FMU_FIGURES), stems
+    figures = pathlib.Path(os.path.relpath(fmu_docs, out_dir)).as_posix()
+    (out_dir / "summary.md").write_text(summary_text(m, figures))
+    (out_dir / "summary.json").write_text(json.dumps(numbers, indent=1, sort_keys=True) + "\n")
+    print(f"  wrote {shown(out_dir / 'summary.md')} and {shown(out_dir / 'summary.json')}", file=sys.stderr)
+    return 0
+
+
+def measure(fmu: Fmu, ppc: int) -> dict:
+    """Every run of the validation (about 90 through the FMU), with a progress display."""
     cases = vc.paper_cases()
     models = ("modified", "petot")
+    all_cases = {**cases, **vc.frame_condition_cases()}
+    convergence_keys = ("pitch_k0.1", "naca23010_plunge", "pulsating_theta12_phi180", "combined_theta12")
+    total = (2 * 2 * len(vc.THEODORSEN_K)) + 4 * len(all_cases) + 4 + len(convergence_keys) + 1
+    with Progress(total, f"{PROG}: runs through the FMU", "runs") as progress:
+        progress.note("Theodorsen")
+        responses = []
+        for motion in ("pitch", "plunge"):
+            for model in models:
+                for k in vc.THEODORSEN_K:
+                    responses.append(vc.theodorsen_response(fmu, model, motion, k))
+                    progress.update()
+        runs, paper_runs = {}, {}
+        for key, case in all_cases.items():
+            progress.note(key)
+            for model in models:
+                runs[(key, model)] = vc.run_case(fmu, case, model, points_per_cycle=ppc)
+                paper_runs[(key, model)] = vc.run_case(fmu, case, model, points_per_cycle=None)
+                progress.update(2)
+        tau_runs = {}
+        progress.note("τ = ∫V dt/b")
+        for theta0 in (6, 12):
+            for phi in (0, 180):
+                case = vc.pulsating_case(theta0, phi, reading="integral")
+                tau_runs[f"pulsating_theta{theta0}_phi{phi}"] = vc.run_case(fmu, case, "modified",
+                                                                             points_per_cycle=ppc)
+                progress.update()
+        progress.note("convergence")
+        convergence = []
+        for key in convergence_keys:
+            fine = vc.run_case(fmu, cases[key], "modified", points_per_cycle=4 * ppc).last_cycle()
+            rows = [(key, cases[key].figure)]
+            for run in (paper_runs[(key, "modified")], runs[(key, "modified")]):
+                last = run.last_cycle()
+                rows.append((float(last["CL"].max()), float(last["CL"].min()), run.steps_per_cycle))
+            rows.append((float(fine["CL"].max()), float(fine["CL"].min()), 4 * ppc))
+            convergence.append(rows)
+            progress.update()
+        substep_check = vc.run_case(fmu, cases["naca23010_plunge"], "modified", points_per_cycle=None,
+                                    extra_params={"max_step": 1e-5}).last_cycle()
+        progress.update()
+    return {"cases": cases, "models": models, "ppc": ppc, "responses": responses, "runs": runs,
+            "paper_runs": paper_runs, "tau_runs": tau_runs, "convergence": convergence,
+            "substep_check": substep_check}
 
-    print("scripts/validate: Theodorsen comparison (20 runs)")
-    responses = [vc.theodorsen_response(fmu, model, motion, k)
-                 for motion in ("pitch", "plunge") for model in models for k in vc.THEODORSEN_K]
 
-    print(f"scripts/validate: Section III.A cases, {ppc} points per cycle and the paper's step")
-    runs, paper_runs = {}, {}
-    for key, case in {**cases, **vc.frame_condition_cases()}.items():
+# --------------------------------------------------------------------------- numbers
+
+
+def collect_numbers(m: dict) -> dict:
+    """Every number summary.md quotes, unrounded, by a stable name (summary.json)."""
+    runs, paper_runs, models = m["runs"], m["paper_runs"], m["models"]
+    out: dict[str, float] = {}
+    for r in m["responses"]:
+        base = f"theodorsen.{r.motion}.k{r.k:g}.{r.model}"
+        out[f"{base}.c_error_of_approximation"] = r.c_error_of_approximation
+        out[f"{base}.delta_c"] = r.delta_c
+        out[f"{base}.delta_c_sigma"] = r.delta_c_sigma
+        out[f"{base}.amplitude_error"] = r.amplitude_error
+        out[f"{base}.phase_error_deg"] = r.phase_error_deg
+    for frame, _, _, k in vc.FRAMES:
+        loop = vc.read_measured(frame)
+        for name, value in vc.loop_extremes(loop.cl[:, 1], loop.cm[:, 1]).items():
+            out[f"measured.{frame}.{name}"] = value
+        out[f"measured.{frame}.CD max"] = float(np.max(loop.cd[:, 1]))
+        for label, key, model in [*((model, f"pitch_k{k:g}", model) for model in models),
+                                  ("modified at frame M, k", f"pitch_{frame}", "modified")]:
+            last = runs[(key, model)].last_cycle()
+            for name, value in vc.loop_extremes(last["CL"], last["CM"]).items():
+                out[f"measured_case.{frame}.{label}.{name}"] = value
+        out[f"measured_case.{frame}.modified.CD max"] = float(np.max(runs[(f"pitch_k{k:g}", "modified")]
+                                                                 .last_cycle()["CD"]))
+    for key, case in m["cases"].items():
         for model in models:
-            runs[(key, model)] = vc.run_case(fmu, case, model, points_per_cycle=ppc)
-            paper_runs[(key, model)] = vc.run_case(fmu, case, model, points_per_cycle=None)
-    tau_runs = {}
-    for theta0 in (6, 12):
-        for phi in (0, 180):
-            case = vc.pulsating_case(theta0, phi, reading="integral")
-            tau_runs[f"pulsating_theta{theta0}_phi{phi}"] = vc.run_case(fmu, case, "modified", points_per_cycle=ppc)
+            out[f"closure.{key}.{model}.paper_step"] = paper_runs[(key, model)].closure()
+            out[f"closure.{key}.{model}.figure"] = runs[(key, model)].closure()
+        last = runs[(key, "modified")].last_cycle()
+        stalled_part = np.mean(np.abs(np.degrees(last["alpha_eff"])) >= 15 * (1 - last["mach"] ** 2)) \
+            if case.params["airfoil"] == "naca0012" else 0.0
+        out[f"case.{key}.period_s"] = case.period_s
+        out[f"case.{key}.cycles"] = runs[(key, "modified")].n_cycles
+        out[f"case.{key}.time_past_stall"] = float(stalled_part)
+    for key, run in m["tau_runs"].items():
+        mean_last, tau_last = runs[(key, "modified")].last_cycle(), run.last_cycle()
+        out[f"tau.{key}.mean.CL max"] = float(mean_last["CL"].max())
+        out[f"tau.{key}.mean.CL min"] = float(mean_last["CL"].min())
+        out[f"tau.{key}.integral.CL max"] = float(tau_last["CL"].max())
+        out[f"tau.{key}.integral.CL min"] = float(tau_last["CL"].min())
+        out[f"tau.{key}.integral.closure"] = run.closure()
+    for (key, _), *grids in m["convergence"]:
+        for cl_max, cl_min, n in grids:
+            out[f"convergence.{key}.{n}.CL max"] = cl_max
+            out[f"convergence.{key}.{n}.CL min"] = cl_min
+    out["plunge_paper_step.CL max"] = float(paper_runs[("naca23010_plunge", "modified")].last_cycle()["CL"].max())
+    out["plunge_paper_step_substeps.CL max"] = float(m["substep_check"]["CL"].max())
+    for key in ("steady6_theta6_phi0", "pitch_k0.1"):
+        last = runs[(key, "modified")].last_cycle()
+        out[f"drag.{key}.CD min"] = float(last["CD"].min())
+        out[f"drag.{key}.CD max"] = float(last["CD"].max())
+    out["points_per_cycle"] = m["ppc"]
+    return {k: float(v) for k, v in out.items()}
 
-    print("scripts/validate: convergence with the communication step")
-    convergence = []
-    for key in ("pitch_k0.1", "naca23010_plunge", "pulsating_theta12_phi180", "combined_theta12"):
-        row = [key, cases[key].figure]
-        fine = vc.run_case(fmu, cases[key], "modified", points_per_cycle=4 * ppc).last_cycle()
-        for run in (paper_runs[(key, "modified")], runs[(key, "modified")]):
-            last = run.last_cycle()
-            row.append(f"{last['CL'].max():.4f} / {last['CL'].min():.4f} ({run.steps_per_cycle})")
-        row.append(f"{fine['CL'].max():.4f} / {fine['CL'].min():.4f} ({4 * ppc})")
-        convergence.append(row)
-    substep_check = vc.run_case(fmu, cases["naca23010_plunge"], "modified", points_per_cycle=None,
-                                extra_params={"max_step": 1e-5}).last_cycle()
 
-    print("scripts/validate: figures")
-    written: list[pathlib.Path] = []
-    figure_theodorsen(responses, out_dir, written)
-    figure_fig2(runs, out_dir, written)
-    figure_fig3(runs, out_dir, written)
-    figure_fig4(runs, out_dir, written)
-    figure_fig5(runs, tau_runs, out_dir, written)
-    figure_fig6(runs, out_dir, written)
-    figure_fig7(runs, out_dir, written)
-    for stem in FMU_FIGURES:
-        shutil.copyfile(out_dir / f"{stem}.png", fmu_docs / f"validation_{stem}.png")
-    print(f"  copied {len(FMU_FIGURES)} figures to {fmu_docs.relative_to(REPO)}/validation_*.png")
+def check_numbers(numbers: dict, committed: dict, path: pathlib.Path) -> int:
+    """Compares the numbers just computed with the committed ones; 1 when any moved."""
+    moved, missing, new = [], sorted(set(committed) - set(numbers)), sorted(set(numbers) - set(committed))
+    for name in sorted(set(numbers) & set(committed)):
+        a, b = committed[name], numbers[name]
+        if a is None or b is None or not (math.isfinite(a) and math.isfinite(b)):
+            if not (a == b or (a is not None and b is not None and math.isnan(a) and math.isnan(b))):
+                moved.append((name, a, b))
+            continue
+        if abs(b - a) > CHECK_RTOL * abs(a) + CHECK_ATOL:
+            moved.append((name, a, b))
+    for name, a, b in moved:
+        print(f"{PROG}: moved: {name}: committed {a!r}, now {b!r}", file=sys.stderr)
+    for name in missing:
+        print(f"{PROG}: no longer computed: {name}", file=sys.stderr)
+    for name in new:
+        print(f"{PROG}: not in {shown(path)}: {name}", file=sys.stderr)
+    if moved or missing or new:
+        return fail(PROG, f"--check: {len(moved)} of {len(committed)} numbers moved beyond "
+                          f"{CHECK_RTOL:g}·|committed| + {CHECK_ATOL:g}, {len(missing)} missing, {len(new)} new "
+                          f"(against {shown(path)})")
+    print(f"{PROG}: --check: all {len(numbers)} numbers of {shown(path)} reproduced within "
+          f"{CHECK_RTOL:g}·|committed| + {CHECK_ATOL:g}")
+    return 0
 
-    # ---------------------------------------------------------------- tables
+
+# --------------------------------------------------------------------------- summary
+
+
+def summary_text(m: dict, figures: str) -> str:
+    """docs/validation/summary.md; `figures`: the figures' folder relative to it."""
+    cases, models, ppc = m["cases"], m["models"], m["ppc"]
+    responses, runs, paper_runs, tau_runs = m["responses"], m["runs"], m["paper_runs"], m["tau_runs"]
     theodorsen = vc.theodorsen_table(responses)
     measured_rows = []
     for frame, mach, k_frame, k in vc.FRAMES:
@@ -353,6 +528,8 @@ def main(argv=None):
                          f"{tau_last['CL'].max():.3f} / {tau_last['CL'].min():.3f}", f"{run.closure():.1e}"])
     tau_table = md_table(["case", "CL max / min, τ = V0 t/b", "CL max / min, τ = ∫V dt/b", "closure (τ integral)"],
                          tau_rows)
+    convergence = [[key, figure] + [f"{cl_max:.4f} / {cl_min:.4f} ({n})" for cl_max, cl_min, n in grids]
+                   for (key, figure), *grids in m["convergence"]]
     convergence_table = md_table(
         ["case", "figure", "CL max / min at the paper's step (points per cycle)", f"same, {ppc} points",
          f"same, {4 * ppc} points"], convergence)
@@ -365,7 +542,7 @@ def main(argv=None):
         under.append(f"{d:.2f} at k = {k:g} ({100 * d / np.max(loop.cl[:, 1]):.0f} %)")
         cm_errors.append(abs(np.min(last["CM"]) - np.min(loop.cm[:, 1])) / abs(np.min(loop.cm[:, 1])))
         cd_errors.append(abs(np.max(last["CD"]) - np.max(loop.cd[:, 1])) / np.max(loop.cd[:, 1]))
-    k01 = {m: runs[("pitch_k0.1", m)].last_cycle()["CL"].min() for m in models}
+    k01 = {model: runs[("pitch_k0.1", model)].last_cycle()["CL"].min() for model in models}
 
     def percent_range(values):
         return f"{100 * min(values):.0f}–{100 * max(values):.0f} %"
@@ -373,24 +550,22 @@ def main(argv=None):
     slope = vc.appendix_lift_slope_per_rad("naca0012", vc.THEODORSEN_MACH)
     sigma = 2 * math.pi / math.sqrt(1 - vc.THEODORSEN_MACH**2)
     worst_modified_pitch = max(r.delta_c for r in responses if r.model == "modified" and r.motion == "pitch")
-    text = SUMMARY.format(
-        date=datetime.date.today().isoformat(),
+    return SUMMARY.format(
+        figures=figures, prefix=FIGURE_PREFIX, rtol=f"{CHECK_RTOL:g}", atol=f"{CHECK_ATOL:g}",
         theodorsen=theodorsen, slope=slope, sigma=sigma, ratio=sigma / slope,
         worst_modified_pitch=worst_modified_pitch,
         measured_table=measured_table, under=", ".join(under),
         clmin_modified=k01["modified"], clmin_petot=k01["petot"],
         clmin_measured=float(np.min(vc.read_measured("frame9217").cl[:, 1])),
-        cm_errors=percent_range(cm_errors), cd_errors=percent_range(cd_errors), drag_table=drag_table, case_table=case_table, tau_table=tau_table,
+        cm_errors=percent_range(cm_errors), cd_errors=percent_range(cd_errors), drag_table=drag_table,
+        case_table=case_table, tau_table=tau_table,
         convergence_table=convergence_table, ppc=ppc, fine=4 * ppc,
         cd6_min=runs[("steady6_theta6_phi0", "modified")].last_cycle()["CD"].min(),
         cd6_max=runs[("steady6_theta6_phi0", "modified")].last_cycle()["CD"].max(),
         cd_fig3_min=runs[("pitch_k0.1", "modified")].last_cycle()["CD"].min(),
         plunge_paper=paper_runs[("naca23010_plunge", "modified")].last_cycle()["CL"].max(),
-        plunge_paper_substeps=substep_check["CL"].max(),
-        plunge_fine=convergence[1][4].split(" / ")[0],
-        elapsed=time.time() - started)
-    (out_dir / "summary.md").write_text(text)
-    print(f"  wrote {(out_dir / 'summary.md').relative_to(REPO)} ({time.time() - started:.0f} s in all)")
+        plunge_paper_substeps=m["substep_check"]["CL"].max(),
+        plunge_fine=convergence[1][4].split(" / ")[0])
 
 
 SUMMARY = """# Validation of the DynamicStall FMU
@@ -398,13 +573,20 @@ SUMMARY = """# Validation of the DynamicStall FMU
 Every case of Section III.A of Laxman & Venkatesan (2007), *J. Aircraft* 44(4),
 DOI 10.2514/1.24587 ("the paper"), run through the packaged FMU with fmpy, and the
 attached-flow comparison with Theodorsen's theory (issue 3). Every number on this page
-was measured by `scripts/validate` on {date}; it regenerates the page and the figures.
+was measured by `scripts/validate`, which regenerates the page, `summary.json` (the same
+numbers, unrounded) and the figures (in the FMU's documentation folder,
+`modelDescription/DynamicStall/documentation/`). The results are deterministic: the files
+do not change from one run to the next on an unchanged tree, and `scripts/validate --check`
+recomputes every number and fails where one moved by more than
+{rtol}·|committed| + {atol} from `summary.json`.
 
 ## How to reproduce
 
 ```
-scripts/validate                      # builds the FMU, runs every case, writes docs/validation/
-                                      # and docs/fmu/DynamicStall/validation_*.png, repackages the FMU
+scripts/validate                      # builds the FMU, runs every case, writes docs/validation/ and
+                                      # modelDescription/DynamicStall/documentation/validation_*.png,
+                                      # repackages the FMU
+scripts/validate --check              # recomputes, compares with summary.json, writes nothing
 .venv/bin/python -m pytest -q tests/python/test_theodorsen.py -s     # the Theodorsen table, asserted
 .venv/bin/python -m pytest -q tests/python/test_paper_cases.py -s    # every case, loop closure, measured loops
 .venv/bin/python -m pytest -q tests/python/test_core_vs_fmu.py       # FMU = Rust core to 1e-12
@@ -416,7 +598,7 @@ each motion, the outputs read right after the inputs of each instant are set (so
 to that instant); a uniform grid that divides the period, so that every cycle samples the
 same phases. Figures: {ppc} communication points per cycle; the loop-closure test and the
 tables marked "paper's step" use the paper's step 0.00314 s, shortened to divide the period.
-The cases are defined in `tests/python/validation_cases.py`.
+The cases are defined in `python/dynstall/cases.py` (module `dynstall.cases`).
 
 ## Readings of the paper (ambiguities and the choice made)
 
@@ -432,7 +614,7 @@ The cases are defined in `tests/python/validation_cases.py`.
 2. **Mach number in pulsating flow**: M = V/330 at every instant (the FMU's default
    `mach_from_velocity = true`, `docs/models.md` §6); in Figs. 5–6 M ≤ 0.025 anyway.
 3. **Coefficients in pulsating flow** are normalized by the instantaneous dynamic pressure
-   ½ρV² (SPEC); the paper does not say which it uses.
+   ½ρV² (docs/contract.md, "Conventions"); the paper does not say which it uses.
 4. **Figs. 2–3 against the data**: the model runs at the paper's conditions (M = 0.3, k = 0.1,
    0.05, 0.03, θ = 15 + 10 cos kτ) and, for the table, also at each frame's own M and k. The
    frames are at k = 0.098, 0.049 and **0.024**: no frame in `data/mcalister1982` is at the
@@ -463,7 +645,7 @@ error in C(k); "|C_model − C|" is the error of the model's own C(k) at that k.
 
 {theodorsen}
 
-![Theodorsen comparison](theodorsen.png)
+![Theodorsen comparison]({figures}/{prefix}theodorsen.png)
 
 **Finding: the pitch-rate term.** The ONERA lift equations (Eq. 2, Eq. 17) multiply W1 = bθ̇
 by σ = 2π/√(1 − M²) = {sigma:.4f}/rad, not by ∂CzL/∂θ; with Appendix I's p0 = 0.1/deg the
@@ -496,10 +678,10 @@ is above Petot's at every k. CM min is underpredicted by {cm_errors} and the CD 
 {cd_errors} (relative), more than CL max — the paper's "better for lift than for moment and
 drag". These statements are asserted by `test_paper_cases.py`.
 
-![Fig. 2](fig2_pitch_k0.1_lift.png)
-![Fig. 3a](fig3a_pitch_k0.03.png)
-![Fig. 3b](fig3b_pitch_k0.05.png)
-![Fig. 3c](fig3c_pitch_k0.1.png)
+![Fig. 2]({figures}/{prefix}fig2_pitch_k0.1_lift.png)
+![Fig. 3a]({figures}/{prefix}fig3a_pitch_k0.03.png)
+![Fig. 3b]({figures}/{prefix}fig3b_pitch_k0.05.png)
+![Fig. 3c]({figures}/{prefix}fig3c_pitch_k0.1.png)
 
 ## Every case: runs, loop closure
 
@@ -509,10 +691,10 @@ slowest attached-flow mode) + 2. "Time past θd": fraction of the cycle with |α
 
 {case_table}
 
-![Fig. 4](fig4_naca23010.png)
-![Fig. 5](fig5_pulsating_lift.png)
-![Fig. 6](fig6_drag.png)
-![Fig. 7](fig7_pitch_plunge_pulsating.png)
+![Fig. 4]({figures}/{prefix}fig4_naca23010.png)
+![Fig. 5]({figures}/{prefix}fig5_pulsating_lift.png)
+![Fig. 6]({figures}/{prefix}fig6_drag.png)
+![Fig. 7]({figures}/{prefix}fig7_pitch_plunge_pulsating.png)
 
 The paper's measured data of Figs. 4–6 (its refs. 13 and 9) are not in the repository; those
 figures show the two models only. Moment and drag follow the same equations (4–7) in both
@@ -545,8 +727,6 @@ Fig. 4b plunge at the paper's step: CL max {plunge_paper:.4f}; with `max_step = 
 substeps per step) {plunge_paper_substeps:.4f}; with {fine} points per cycle {plunge_fine}. The
 figures use {ppc} points per cycle, where the loop extremes are within 0.003 of those at
 {fine} points (`test_loops_converge_with_the_communication_step`, marker `full`).
-
-(Generated in {elapsed:.0f} s.)
 """
 
 

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """The DynamicStall demo: deep dynamic stall of a pitching NACA 0012 through fmpy.
 
 θ = 15 + 10 cos(kτ) deg, τ = Vt/b, k = 0.1, M = 0.3 (V = 99 m/s, b = 0.2 m), for a few
@@ -7,19 +6,22 @@ analytic pitch rates (rates = inputs); and once more with the default rates =
 differentiate, where the FMU derives the rates from the pitch samples alone. Writes
 out/demo.csv (every sample of every run) and out/demo.png (CL, CM, CD against θ over the
 last cycle). Run it through scripts/demo, which builds the FMU and the Python
-environment first.
+environment first (console script: dynstall-demo).
 """
 
-import argparse
 import csv
 import math
 import pathlib
 import sys
 
 import numpy as np
-from fmpy import read_model_description, simulate_fmu
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+from .cli import ArgumentParser, fail, prog_name
+from .paths import DEFAULT_FMU, REPO
+
+PROG = prog_name("dynstall-demo")
+#: the FMU's default speed of sound, m/s (M = V / 330)
+SPEED_OF_SOUND_MPS = 330.0
 
 
 def enumeration_value(model_description, variable_name, item_name):
@@ -28,22 +30,50 @@ def enumeration_value(model_description, variable_name, item_name):
     return next(int(i.value) for i in variable.declaredType.items if i.name == item_name)
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--fmu", default=str(REPO / "target" / "fmu" / "DynamicStall.fmu"))
-    parser.add_argument("--out", default=str(REPO / "out"), help="output folder")
-    parser.add_argument("--velocity", type=float, default=99.0, help="V, m/s (99: M = 0.3)")
-    parser.add_argument("--semichord", type=float, default=0.2, help="b, m")
-    parser.add_argument("--reduced-frequency", type=float, default=0.1, help="k = ωb/V")
-    parser.add_argument("--mean-deg", type=float, default=15.0)
-    parser.add_argument("--amplitude-deg", type=float, default=10.0)
-    parser.add_argument("--cycles", type=int, default=5)
-    parser.add_argument("--steps-per-cycle", type=int, default=200)
+def build_parser() -> ArgumentParser:
+    p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0] + "\n\n" + __doc__.split("\n\n")[1])
+    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="the DynamicStall FMU")
+    p.add_argument("--out", default=str(REPO / "out"), help="output folder (demo.csv, demo.png)")
+    p.add_argument("--velocity", type=float, default=99.0,
+                   help="flow speed V, m/s (> 0 and below the speed of sound 330 m/s; 99: M = 0.3)")
+    p.add_argument("--semichord", type=float, default=0.2, help="semichord b, m (> 0)")
+    p.add_argument("--reduced-frequency", type=float, default=0.1, help="k = ωb/V, 1 (> 0)")
+    p.add_argument("--mean-deg", type=float, default=15.0, help="mean pitch θ0, deg")
+    p.add_argument("--amplitude-deg", type=float, default=10.0, help="pitch amplitude, deg (>= 0)")
+    p.add_argument("--cycles", type=int, default=5, help="cycles simulated, 1 (>= 1; the last is plotted)")
+    p.add_argument("--steps-per-cycle", type=int, default=200, help="communication steps per cycle, 1 (>= 2)")
+    return p
+
+
+def check(p: ArgumentParser, args):
+    p.check_positive("--velocity", args.velocity, "m/s")
+    p.check_below("--velocity", args.velocity, SPEED_OF_SOUND_MPS,
+                  f"m/s: the Mach number V/{SPEED_OF_SOUND_MPS:g} must be < 1")
+    p.check_positive("--semichord", args.semichord, "m")
+    p.check_positive("--reduced-frequency", args.reduced_frequency)
+    p.check_finite("--mean-deg", args.mean_deg, "deg")
+    p.check_positive("--amplitude-deg", args.amplitude_deg, "deg", allow_zero=True)
+    p.check_at_least("--cycles", args.cycles, 1)
+    p.check_at_least("--steps-per-cycle", args.steps_per_cycle, 2)
+    p.arguments_checked()
+    if not pathlib.Path(args.fmu).is_file():
+        p.bad("--fmu", f"{args.fmu} not found (build it with scripts/build-fmu)")
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
+    check(parser, args)
+    try:
+        return run(args)
+    except Exception as e:  # an FMU that refuses the case: the reason, no traceback
+        return fail(parser.prog, f"the simulation failed: {type(e).__name__}: {e}")
+
+
+def run(args) -> int:
+    from fmpy import read_model_description, simulate_fmu
 
     fmu = args.fmu
-    if not pathlib.Path(fmu).is_file():
-        sys.exit(f"demo: {fmu} not found; build it with scripts/build-fmu")
     md = read_model_description(fmu)
 
     V, b, k = args.velocity, args.semichord, args.reduced_frequency
@@ -101,10 +131,10 @@ def main(argv=None):
         )
         r = results[name]
         if len(r) != len(t) or not np.allclose(r["time"], t, rtol=0, atol=1e-9):
-            sys.exit(f"demo: {name}: unexpected time grid from simulate_fmu")
+            return fail(PROG, f"{name}: unexpected time grid from simulate_fmu")
         for o in ("CL", "CM", "CD"):
             if not np.all(np.isfinite(r[o])):
-                sys.exit(f"demo: {name}: {o} is not finite")
+                return fail(PROG, f"{name}: {o} is not finite")
 
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -142,6 +172,7 @@ def main(argv=None):
               f"CM min {np.min(r['CM'][last]):.3f}, CD max {np.max(r['CD'][last]):.3f}")
     print(csv_path)
     print(png_path)
+    return 0
 
 
 def plot(path, theta_deg, results, args):
@@ -150,9 +181,11 @@ def plot(path, theta_deg, results, args):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # Modified and Petot share the moment and drag equations (Eqs. 4–7): their CM and CD
+    # curves coincide, so Petot is dashed over the solid modified curve, and those panels say so.
     styles = {
         "modified": dict(color="C0", lw=2.0, label="modified (Eqs. 16–18, 4–7)"),
-        "petot": dict(color="C1", lw=1.5, label="Petot ONERA EDLin (Eqs. 1–7)"),
+        "petot": dict(color="C1", lw=1.5, ls=(0, (5, 3)), label="Petot ONERA EDLin (Eqs. 1–7), dashed"),
         "quasi_steady": dict(color="C2", lw=1.5, ls="--", label="quasi-steady (Eqs. 22–23)"),
         "modified_differentiate": dict(color="k", lw=0.8, ls=":",
                                        label="modified, rates from samples"),
@@ -166,6 +199,10 @@ def plot(path, theta_deg, results, args):
         ax.set_xlabel("pitch θ [deg]")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
+        if o in ("CM", "CD"):  # an empty corner: bottom left for CM, top left for CD
+            y, va = (0.02, "bottom") if o == "CM" else (0.98, "top")
+            ax.text(0.02, y, f"modified and Petot share {o} (Eqs. 4–7):\nthe dashed curve lies on the solid one",
+                    transform=ax.transAxes, fontsize=8, color="0.3", va=va)
     axes[0].legend(fontsize=8, loc="upper left")
     fig.suptitle(f"DynamicStall FMU: θ = {args.mean_deg:g} + {args.amplitude_deg:g} cos(kτ) deg, "
                  f"k = {args.reduced_frequency:g}, M = {args.velocity / 330.0:.2f}, "
@@ -175,4 +212,4 @@ def plot(path, theta_deg, results, args):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

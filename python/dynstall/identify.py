@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Identifies the ONERA stall coefficients of the DynamicStall FMU from measured hysteresis loops
 of a pitching airfoil, by bounded nonlinear least squares (scipy.optimize.least_squares) driving
 the FMU itself through fmpy.
@@ -12,27 +11,27 @@ is run for a few cycles from rest and its last cycle is compared with the points
 with the model's loop on the same branch (up-stroke or down-stroke, see `assign_branches`).
 Prints the fitted values with 1-sigma uncertainties from the Jacobian at the solution, writes them
 as a JSON of start values for fmpy.simulate_fmu(start_values=...), and plots measured vs paper
-defaults vs fitted. docs/airfoils.md is the user's guide.
+defaults vs fitted. docs/airfoils.md is the user's guide. Console script: dynstall-identify.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
 import pathlib
-import shutil
 import sys
-import tempfile
 import time
-from ctypes import byref, c_double, c_int, c_uint
+from ctypes import c_double, c_uint
 from dataclasses import dataclass, field
 
 import numpy as np
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-DEFAULT_FMU = REPO / "target" / "fmu" / "DynamicStall.fmu"
+from .cli import ArgumentParser, Progress, fail, prog_name
+from .fmu import Fmu
+from .paths import DEFAULT_FMU
+
+PROG = prog_name("dynstall-identify")
 
 # The ONERA stall coefficients, by the load they act on (modelDescription.xml; Section III.A of
 # Laxman & Venkatesan 2007). Lift coefficients change CL only, moment ones CM only, drag ones CD
@@ -213,14 +212,13 @@ class FmuLoopModel:
 
     def __init__(self, fmu_path=DEFAULT_FMU, model="modified", steps_per_cycle=240, cycles=4,
                  speed_of_sound=330.0, fixed=None, log=print):
-        from fmpy import extract, read_model_description
-
         fmu_path = pathlib.Path(fmu_path)
         if not fmu_path.is_file():
             raise IdentifyError(f"{fmu_path}: no FMU there (build it with scripts/build-fmu)")
         if model not in ENUMS["model"] or model == "quasi_steady":
             raise IdentifyError(f"model = {model!r}: the ONERA coefficients act in petot and modified only")
-        self.md = read_model_description(str(fmu_path))
+        self.package = Fmu(fmu_path)  # unzipped once, into a temporary folder
+        self.md = self.package.md
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.defaults = {n: float(self.vars[n].start) for names in GROUPS.values() for n in names}
         self.model = model
@@ -234,58 +232,33 @@ class FmuLoopModel:
         self.log = log
         self.runs = 0
         self.run_seconds = 0.0
-        self._messages: list[tuple[int, str]] = []
         self._shown: set[str] = set()
-        self._tmp = tempfile.mkdtemp(prefix="dynamic_stall_identify_")
-        self.unzip_dir = extract(str(fmu_path), self._tmp)
+        self.unzip_dir = str(self.package.unzip_dir)
         self._instantiate()
 
     # -- life cycle
     def _instantiate(self):
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy import calloc, free
-
-        def logger(env, instance, status, category, message):
-            self._messages.append((status, message.decode("utf-8", "replace") if message else ""))
-
-        self._logger = fmi2CallbackLoggerTYPE(logger)
-        cb = fmi2CallbackFunctions()
-        cb.logger = self._logger
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(byref(cb))
-        except Exception:
-            pass
-        self._callbacks = cb
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="identify")
-        self.fmu.instantiate(callbacks=cb, loggingOn=True)
         # Not logAll (a message per call): events (e.g. what the FMU derived from a polar file),
         # warnings and errors.
-        self.fmu.setDebugLogging(False, [])
-        self.fmu.setDebugLogging(True, ["logEvents", "logStatusWarning", "logStatusError", "logStatusFatal"])
+        self.instance = self.package.new(
+            name="identify", logging_on=True,
+            categories=["logEvents", "logStatusWarning", "logStatusError", "logStatusFatal"])
+        self.fmu = self.instance.fmu
         self._fresh = True
         vr = lambda names: (c_uint * len(names))(*[self.vars[n].valueReference for n in names])
         self._in_names = ["pitch", "pitch_rate", "pitch_acceleration"]
         self._vr_in, self._val_in = vr(self._in_names), (c_double * 3)()
         self._vr_out, self._val_out = vr(["CL", "CM", "CD"]), (c_double * 3)()
 
+    @property
+    def _messages(self) -> list[tuple[int, str]]:
+        return [(s, t) for s, _, t in self.instance.messages]
+
     def close(self):
-        fmu, self.fmu = getattr(self, "fmu", None), None
-        if fmu is not None:
-            try:
-                fmu.terminate()
-            except Exception:
-                pass
-            try:
-                fmu.freeInstance()
-            except Exception:
-                pass
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        instance, self.instance, self.fmu = getattr(self, "instance", None), None, None
+        if instance is not None:
+            instance.free()
+        self.package.close()
 
     def __enter__(self):
         return self
@@ -295,18 +268,7 @@ class FmuLoopModel:
 
     # -- one run
     def _set(self, name, value):
-        v = self.vars[name]
-        vr = [v.valueReference]
-        if v.type == "Real":
-            self.fmu.setReal(vr, [float(value)])
-        elif v.type in ("Integer", "Enumeration"):
-            if isinstance(value, str):
-                value = ENUMS[name][value] if name in ENUMS else int(value)
-            self.fmu.setInteger(vr, [int(value)])
-        elif v.type == "Boolean":
-            self.fmu.setBoolean(vr, [bool(value)])
-        else:
-            self.fmu.setString(vr, [str(value)])
+        self.instance.set(name, value)
 
     def motion(self, loop: Loop):
         """(t, alpha, alpha_rate, alpha_acceleration) in s and rad, over all cycles, and the step."""
@@ -331,7 +293,7 @@ class FmuLoopModel:
         if not self._fresh:
             fmu.reset()
         self._fresh = False
-        self._messages.clear()
+        self.instance.clear_messages()
         try:
             fmu.setupExperiment(startTime=0.0)
             params = {"model": self.model, "airfoil": loop.airfoil, "rates": 1, "semichord": loop.semichord,
@@ -525,7 +487,7 @@ def rms_of(res: dict) -> dict:
 
 def identify(model: FmuLoopModel, loops, fit=None, start=None, bounds=None, branches="auto",
              max_nfev=200, log=print, rel_step=1e-5, hold=(), tol=1e-6,
-             min_damping=MIN_DAMPING_RATIO) -> FitResult:
+             min_damping=MIN_DAMPING_RATIO, progress: Progress | None = None) -> FitResult:
     """Fits the coefficients `fit` (names; default: every coefficient of each load that has
     measured points, less those in `hold`) to `loops`, from `start` (default: the paper's, the
     FMU's start values).
@@ -534,7 +496,8 @@ def identify(model: FmuLoopModel, loops, fit=None, start=None, bounds=None, bran
     at or above `min_damping` by a penalty row w * max(0, min_damping - a0 / (2 r0)) (w = 100,
     against data rows of order 1): below the line flow the stall equations' forcing is zero and a
     lightly damped state rings at the frequency r0 V/b through the attached part of the loop,
-    which no measured loop shows but a fit to one frame otherwise exploits. 0 switches it off."""
+    which no measured loop shows but a fit to one frame otherwise exploits. 0 switches it off.
+    `progress`: updated by one per residual evaluation (a run of every loop)."""
     from scipy.optimize import least_squares
 
     t0 = time.perf_counter()
@@ -615,6 +578,8 @@ def identify(model: FmuLoopModel, loops, fit=None, start=None, bounds=None, bran
         key = x.tobytes()
         if key not in cache:
             state["nfev"] += 1
+            if progress is not None:
+                progress.update()
             cache.clear()
             coefs = coefficients_at(x)
             cache[key] = vector(loop_residuals(model, loops, coefs), coefs)
@@ -644,6 +609,8 @@ def identify(model: FmuLoopModel, loops, fit=None, start=None, bounds=None, bran
             coefs = coefficients_at(xp)
             fp = vector(loop_residuals(model, loops, coefs), coefs)
             state["nfev"] += 1
+            if progress is not None:
+                progress.update()
             for i, h in steps.items():
                 J[:n_data][rows_of_param[i], i] = (fp - f0)[:n_data][rows_of_param[i]] / h
         for row, grad in enumerate(penalty(coefficients_at(x))[1]):
@@ -653,6 +620,8 @@ def identify(model: FmuLoopModel, loops, fit=None, start=None, bounds=None, bran
         r = f0[:n_data] / w_rows
         parts = ", ".join(f"{c.upper()} {math.sqrt(np.mean(r[row_coef == COEFFICIENTS.index(c)] ** 2)):.4f}"
                           for c in coefs_present)
+        if progress is not None:
+            progress.note(f"iteration {state['iteration']}, RMS {parts}")
         log(f"  iteration {state['iteration']:3d}: cost {0.5 * float(f0 @ f0):.6e}, RMS {parts} "
             f"({state['nfev']} FMU runs per loop, {time.perf_counter() - t0:.1f} s)")
         return J
@@ -866,9 +835,8 @@ def _fit_names(text: str):
 
 
 def build_parser():
-    ap = argparse.ArgumentParser(
-        prog="scripts/identify",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+    ap = ArgumentParser(
+        prog=PROG,
         description="Fit the ONERA stall coefficients of the DynamicStall FMU to measured pitching loops.",
         epilog="""loop keys (--loop "key=value,key=value,..."):
   data=FILE        CSV with alpha_deg and any of cl, cm, cd (repeat data= for several files)
@@ -885,22 +853,26 @@ Which measured point is compared with which model value: every point is compared
 model's last cycle at the same angle on the same stroke (up or down); --branches says how the
 points are assigned to strokes (see docs/airfoils.md).
 
+Progress: one step per residual evaluation (every loop run once); the total shown is
+--max-nfev, an upper bound, so the ETA is one too. Exit status: 0 done, 1 the fit failed
+(e.g. the FMU refused a coefficient set), 2 a bad argument (named on stderr).
+
 example (McAlister et al. 1982, frame 9217):
   scripts/identify --loop "data=data/mcalister1982/frame9217_cl.csv,mach=0.29,k=0.098,mean=15,amplitude=10" \\
       --fit lift --json out/fit_9217.json --plot out/fit_9217.png
 """)
-    ap.add_argument("--loop", action="append", required=True, metavar="SPEC", help="a measured loop to fit (keys below)")
-    ap.add_argument("--predict", action="append", default=[], metavar="SPEC",
+    ap.add_argument("--loop", action="append", required=True, metavar="LOOP", help="a measured loop to fit (keys below)")
+    ap.add_argument("--predict", action="append", default=[], metavar="LOOP",
                     help="a measured loop not fitted, only compared (paper defaults vs fitted); repeatable")
     for key, help_ in (("mach", "Mach number"), ("k", "reduced frequency"), ("mean", "mean angle (deg)"),
                        ("amplitude", "amplitude (deg)")):
         ap.add_argument(f"--{key}", type=float, help=f"{help_} of every loop that does not give it")
-    ap.add_argument("--motion", choices=("sin", "cos"), default="sin", help="default motion (default sin)")
-    ap.add_argument("--semichord", type=float, default=0.2, help="default semichord b, m (default 0.2)")
+    ap.add_argument("--motion", choices=("sin", "cos"), default="sin", help="default motion of the loops")
+    ap.add_argument("--semichord", type=float, default=0.2, help="default semichord b, m")
     ap.add_argument("--airfoil", choices=tuple(ENUMS["airfoil"]), default="naca0012",
-                    help="default static airfoil data (default naca0012)")
+                    help="default static airfoil data")
     ap.add_argument("--polar-file", default="", help="default polar CSV for airfoil=table")
-    ap.add_argument("--model", choices=("modified", "petot"), default="modified", help="ONERA model (default modified)")
+    ap.add_argument("--model", choices=("modified", "petot"), default="modified", help="ONERA model")
     ap.add_argument("--fit", default=None,
                     help="coefficients to fit: names and/or the groups lift, moment, drag, comma separated "
                          "(default: the groups of the measured coefficients)")
@@ -911,48 +883,67 @@ example (McAlister et al. 1982, frame 9217):
                     help="hold an FMU parameter at a value (e.g. a coefficient you do not fit); repeatable")
     ap.add_argument("--bounds", action="append", metavar="NAME=LO:HI", help="bounds of a fitted coefficient")
     ap.add_argument("--branches", choices=("auto", "forward", "reverse", "nearest"), default="auto",
-                    help="how measured points are assigned to the up- or down-stroke (default auto)")
-    ap.add_argument("--cycles", type=int, default=4, help="cycles simulated from rest; the last is compared (default 4)")
-    ap.add_argument("--steps-per-cycle", type=int, default=240, help="communication steps per cycle (default 240)")
-    ap.add_argument("--speed-of-sound", type=float, default=330.0, help="m/s; V = M * this (default 330)")
+                    help="how measured points are assigned to the up- or down-stroke")
+    ap.add_argument("--cycles", type=int, default=4,
+                    help="cycles simulated from rest, 1 (>= 2: the last is compared, and with the one before)")
+    ap.add_argument("--steps-per-cycle", type=int, default=240,
+                    help="communication steps per cycle, 1 (> 0; rounded up to a multiple of 4, at least 8)")
+    ap.add_argument("--speed-of-sound", type=float, default=330.0, help="m/s (> 0); V = M * this")
     ap.add_argument("--max-nfev", type=int, default=200,
-                    help="most residual evaluations of the least-squares search (default 200)")
+                    help="most residual evaluations of the least-squares search, 1 (>= 1)")
     ap.add_argument("--min-damping", type=float, default=MIN_DAMPING_RATIO,
-                    help="smallest damping ratio a0/(2 r0) of the fitted stall equations at dCz = 0 "
-                         f"(default {MIN_DAMPING_RATIO}; 0 = no limit)")
+                    help="smallest damping ratio a0/(2 r0) of the fitted stall equations at dCz = 0, 1 "
+                         "(>= 0; 0 = no limit)")
     ap.add_argument("--tol", type=float, default=1e-6,
-                    help="least-squares stopping tolerance (xtol = ftol = gtol; default 1e-6)")
-    ap.add_argument("--fmu", default=str(DEFAULT_FMU), help="the FMU (default target/fmu/DynamicStall.fmu)")
-    ap.add_argument("--json", default="out/identified.json", help="start values written here (default out/identified.json)")
+                    help="least-squares stopping tolerance, relative (xtol = ftol = gtol; > 0)")
+    ap.add_argument("--fmu", default=str(DEFAULT_FMU), help="the DynamicStall FMU")
+    ap.add_argument("--json", default="out/identified.json", help="start values written here")
     ap.add_argument("--report", default=None, help="also write the fit's report (uncertainties, RMS) as JSON here")
-    ap.add_argument("--plot", default="out/identified.png", help="PNG written here (default out/identified.png); '' for none")
+    ap.add_argument("--plot", default="out/identified.png", help="PNG written here; '' for none")
     return ap
 
 
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+def check_arguments(ap: ArgumentParser, args):
+    """Every argument before any work: numbers in range, loops readable and complete, the FMU
+    there. Returns (loops, predict, start, fixed, hold, bounds, fit); a bad argument exits 2."""
+    ap.check_at_least("--cycles", args.cycles, 2, "the last cycle is compared with the one before")
+    ap.check_at_least("--steps-per-cycle", args.steps_per_cycle, 1)
+    ap.check_positive("--speed-of-sound", args.speed_of_sound, "m/s")
+    ap.check_at_least("--max-nfev", args.max_nfev, 1)
+    ap.check_positive("--min-damping", args.min_damping, allow_zero=True)
+    ap.check_positive("--tol", args.tol)
+    ap.check_positive("--semichord", args.semichord, "m")
+    for key in ("mach", "k", "mean", "amplitude"):
+        value = getattr(args, key)
+        if value is not None:
+            ap.check_finite(f"--{key}", value)
+    option = "--loop"
     try:
         defaults = {"mach": args.mach, "k": args.k, "mean": args.mean, "amplitude": args.amplitude,
                     "motion": args.motion, "semichord": args.semichord, "airfoil": args.airfoil,
                     "polar_file": args.polar_file}
         loops = [parse_loop(spec, defaults) for spec in args.loop]
+        option = "--predict"
         predict = [parse_loop(spec, defaults) for spec in args.predict]
         if len({l.name for l in loops + predict}) != len(loops + predict):
             for i, l in enumerate(loops + predict):
                 l.name = f"{l.name}#{i + 1}"
+        option = "--coefficients"
         if args.coefficients:
             keep = [c.strip().lower() for c in args.coefficients.split(",")]
             for l in loops + predict:
                 l.points = {c: v for c, v in l.points.items() if c in keep}
                 if not l.points:
                     raise IdentifyError(f"loop {l.name}: none of --coefficients {args.coefficients} measured")
+        option = "--start"
         start = {}
         if args.start:
             try:
                 start = {k: float(v) for k, v in json.loads(pathlib.Path(args.start).read_text()).items()
                          if k in GROUP_OF}
             except (OSError, ValueError) as e:
-                raise IdentifyError(f"--start {args.start}: {e}") from None
+                raise IdentifyError(f"{args.start}: {e}") from None
+        option = "--set"
         fixed = {}
         for k, v in _name_values(args.set, "--set").items():
             try:
@@ -962,18 +953,44 @@ def main(argv=None) -> int:
         hold = {k for k in fixed if k in GROUP_OF}
         start.update({k: float(v) for k, v in fixed.items() if k in GROUP_OF})
         fixed = {k: v for k, v in fixed.items() if k not in GROUP_OF}
+        option = "--bounds"
         bounds = {}
         for k, v in _name_values(args.bounds, "--bounds").items():
             try:
                 lo, hi = (float(s) for s in v.split(":"))
             except ValueError:
-                raise IdentifyError(f"--bounds {k}={v}: expected LO:HI") from None
+                raise IdentifyError(f"{k}={v}: expected LO:HI") from None
+            if not lo < hi:
+                raise IdentifyError(f"{k}={v}: LO must be below HI")
             bounds[k] = (lo, hi)
+        option = "--fit"
         fit = _fit_names(args.fit) if args.fit else None
+        for n in fit or []:
+            if n not in GROUP_OF:
+                raise IdentifyError(f"{n}: not an ONERA coefficient (one of {', '.join(GROUP_OF)})")
+        ap.arguments_checked()
+    except IdentifyError as e:
+        text = str(e)
+        for prefix in (option, "--loop"):  # parse_loop names the option itself
+            if text.startswith(prefix):
+                text = text[len(prefix):].lstrip(": ")
+                break
+        ap.bad(option, text)
+    if not pathlib.Path(args.fmu).is_file():
+        ap.bad("--fmu", f"{args.fmu}: no FMU there (build it with scripts/build-fmu)")
+    return loops, predict, start, fixed, hold, bounds, fit
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    loops, predict, start, fixed, hold, bounds, fit = check_arguments(ap, args)
+    try:
         with FmuLoopModel(args.fmu, args.model, args.steps_per_cycle, args.cycles, args.speed_of_sound,
                           fixed) as model:
-            result = identify(model, loops, fit, start, bounds, args.branches, args.max_nfev, hold=hold,
-                              tol=args.tol, min_damping=args.min_damping)
+            with Progress(args.max_nfev, "identify", "evaluations") as progress:
+                result = identify(model, loops, fit, start, bounds, args.branches, args.max_nfev, hold=hold,
+                                  tol=args.tol, min_damping=args.min_damping, progress=progress)
             report(result, loops)
             predicted = None
             if predict:
@@ -1005,8 +1022,7 @@ def main(argv=None) -> int:
                 plot(result, loops, args.plot, predicted)
                 print(f"plot: {args.plot}")
     except IdentifyError as e:
-        print(f"scripts/identify: {e}", file=sys.stderr)
-        return 1
+        return fail(ap.prog, str(e))
     return 0
 
 

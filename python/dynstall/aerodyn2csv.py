@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Converts an OpenFAST/AeroDyn airfoil file (AirfoilInfo format) into the static-polar CSV
 that the DynamicStall FMU reads with airfoil = table (header alpha_deg,cl,cd,cm; `#` comments).
 
@@ -22,6 +21,8 @@ import math
 import os
 import sys
 from dataclasses import dataclass, field
+
+from .cli import ArgumentParser
 
 # The FMU's own limits (src/polar.rs): fewest rows, largest |alpha|.
 MIN_ROWS = 5
@@ -206,32 +207,39 @@ def _range(text: str):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(
-        prog="scripts/aerodyn2csv",
+    ap = ArgumentParser(
+        prog="dynstall-aerodyn2csv",
         description="Convert an OpenFAST/AeroDyn airfoil file into the polar CSV of airfoil=table "
                     "(read with openfast-io).",
         epilog="Use the CSV with the FMU parameters airfoil = table (3) and polar_file = its absolute path "
                "(or its name, if you put it into the FMU's resources/). See docs/airfoils.md.")
     ap.add_argument("airfoil_file", help="AeroDyn airfoil file (AirfoilInfo format, e.g. DU40_A17.dat)")
     ap.add_argument("-o", "--out", help="CSV to write (default: the input's name with .csv)")
-    ap.add_argument("--table", type=int, default=1, help="which table of a multi-table file (1-based; default 1)")
+    ap.add_argument("--table", type=int, default=1, help="which table of a multi-table file (1-based, >= 1)")
     ap.add_argument("--alpha-range", type=_range, metavar="LO:HI",
                     help="keep only the rows with LO <= alpha <= HI deg, written --alpha-range=-30:30 (default: all)")
-    ap.add_argument("--col-alpha", type=int, default=1, help="column of alpha (AeroDyn InCol_Alfa; default 1)")
-    ap.add_argument("--col-cl", type=int, default=2, help="column of Cl (InCol_Cl; default 2)")
-    ap.add_argument("--col-cd", type=int, default=3, help="column of Cd (InCol_Cd; default 3)")
-    ap.add_argument("--col-cm", type=int, default=4, help="column of Cm (InCol_Cm; default 4; 0 = none, written as 0)")
+    ap.add_argument("--col-alpha", type=int, default=1, help="column of alpha (AeroDyn InCol_Alfa; 1-based)")
+    ap.add_argument("--col-cl", type=int, default=2, help="column of Cl (InCol_Cl; 1-based)")
+    ap.add_argument("--col-cd", type=int, default=3, help="column of Cd (InCol_Cd; 1-based)")
+    ap.add_argument("--col-cm", type=int, default=4, help="column of Cm (InCol_Cm; 1-based; 0 = none, written as 0)")
     args = ap.parse_args(argv)
+    ap.check_at_least("--table", args.table, 1)
+    for option, value in (("--col-alpha", args.col_alpha), ("--col-cl", args.col_cl), ("--col-cd", args.col_cd)):
+        ap.check_at_least(option, value, 1, "columns count from 1")
+    ap.check_at_least("--col-cm", args.col_cm, 0, "0 = no Cm column")
+    ap.arguments_checked()
+    if not os.path.isfile(args.airfoil_file):
+        ap.bad("airfoil_file", f"{args.airfoil_file}: no such file")
     out = args.out or os.path.splitext(args.airfoil_file)[0] + ".csv"
     try:
         t = convert(args.airfoil_file, out, args.table, (args.col_alpha, args.col_cl, args.col_cd, args.col_cm),
                     args.alpha_range)
     except ConversionError as e:
-        print(f"scripts/aerodyn2csv: {e}", file=sys.stderr)
+        print(f"{ap.prog}: {e}", file=sys.stderr)
         return 1
     for n in t.notes:
-        print(f"scripts/aerodyn2csv: note: {n}", file=sys.stderr)
-    print(f"scripts/aerodyn2csv: {len(t.alpha_deg)} rows, alpha {t.alpha_deg[0]:g}..{t.alpha_deg[-1]:g} deg "
+        print(f"{ap.prog}: note: {n}", file=sys.stderr)
+    print(f"{ap.prog}: {len(t.alpha_deg)} rows, alpha {t.alpha_deg[0]:g}..{t.alpha_deg[-1]:g} deg "
           f"(table {t.table} of {t.n_tables})", file=sys.stderr)
     print(out)
     return 0

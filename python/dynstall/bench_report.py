@@ -1,13 +1,14 @@
-#!/usr/bin/env python3
 """Merges the benchmark results of scripts/bench into one table and one JSON file.
 
 Reads, from --dir (default out/bench): core.json (cargo bench --bench core), cabi.json
 (bench_cabi), fmpy.json (bench_fmpy.py) and callgrind/*.out with their .txt (valgrind
 --tool=callgrind of bench_cabi's loop). Prints the table (medians, min–max, targets) and
 writes bench.json plus a dated copy. Needs only the standard library and callgrind_annotate.
+--quick records that the samples come from scripts/bench --quick (a short pass that checks
+that everything runs; its figures are not for comparison): "quick": true in bench.json.
+Console script: dynstall-bench-report.
 """
 
-import argparse
 import datetime
 import glob
 import json
@@ -17,6 +18,11 @@ import platform
 import re
 import statistics
 import subprocess
+import sys
+
+from .cli import ArgumentParser, prog_name
+
+PROG = prog_name("dynstall-bench-report")
 
 # Targets of issue 6 on this 2-core machine: (suite, name, model, case) -> (limit, what).
 TARGETS = {
@@ -127,11 +133,15 @@ def fmt(x, unit):
     return f"{x:,.1f}" if x < 100 else f"{x:,.0f}"
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--dir", default="out/bench")
-    args = p.parse_args()
+def main(argv=None) -> int:
+    p = ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument("--dir", default="out/bench", help="folder of the stage results; bench.json is written there")
+    p.add_argument("--quick", action="store_true",
+                   help="the samples are from scripts/bench --quick: record \"quick\": true")
+    args = p.parse_args(argv)
     d = args.dir
+    if not os.path.isdir(d):
+        p.bad("--dir", f"{d}: no such folder (scripts/bench writes it)")
     rows = load(os.path.join(d, "core.json")) + load(os.path.join(d, "cabi.json")) + load(os.path.join(d, "fmpy.json"))
     rows += callgrind_rows(d)
     rows += derived_rows(rows)
@@ -155,6 +165,7 @@ def main():
         print(r["_line"])
 
     meta = {
+        "quick": bool(args.quick),
         "date": datetime.datetime.now().isoformat(timespec="seconds"),
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip(),
         "dirty": bool(subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True).stdout.strip()),
@@ -163,13 +174,15 @@ def main():
         "cores": os.cpu_count(),
         "load_average": os.getloadavg(),
     }
-    result = {"meta": meta, "results": [{k: v for k, v in r.items() if not k.startswith("_")} for r in table]}
+    result = {"quick": bool(args.quick), "meta": meta, "results": [{k: v for k, v in r.items() if not k.startswith("_")} for r in table]}
     text = json.dumps(result, indent=1)
     pathlib.Path(d, "bench.json").write_text(text)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     pathlib.Path(d, f"bench-{stamp}.json").write_text(text)
-    print(f"\nwritten: {d}/bench.json (and bench-{stamp}.json); load average at the end {meta['load_average']}")
+    print(f"\nwritten: {d}/bench.json (and bench-{stamp}.json); load average at the end {meta['load_average']}"
+          + ("; quick pass: the figures check that everything runs, they are not for comparison" if args.quick else ""))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -17,20 +17,21 @@ import subprocess
 
 import numpy as np
 
+from ..paths import FMU_DIR, REPO
 from .master import CoSimulation, Fmu, Result, connect
+from .section import INERTIA_KGM2, MASS_KG, SEMICHORD_M, STEP_S, cg_offset_is_definite, cg_offset_limit  # noqa: F401
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
-FMU_DIR = REPO / "target" / "fmu"
 MONOLITHIC = REPO / "target" / "release" / "aeroelastic-monolithic"
+#: how the monolithic cross-check is built (a binary of the workspace member tools/)
+MONOLITHIC_BUILD = ["cargo", "build", "--release", "--quiet", "-p", "dynamic_stall_tools",
+                    "--bin", "aeroelastic-monolithic"]
 
-# Section III.B of the paper.
-SEMICHORD_M = 0.209
+# Section III.B of the paper (the section's numbers: dynstall.cosim.section).
 OMEGA_RADPS = 22.82
 PITCH_MEAN_RAD = math.radians(12.0)
 PITCH_AMPLITUDE_RAD = math.radians(6.0)
 VELOCITY_MEAN_MPS = 113.0
 VELOCITY_RELATIVE_AMPLITUDE = 0.40
-STEP_S = 0.00314
 FORCING_HZ = OMEGA_RADPS / (2 * math.pi)
 PERIOD_S = 2 * math.pi / OMEGA_RADPS
 
@@ -135,15 +136,14 @@ def as_columns(result: Result) -> dict:
 
 def _monolithic_binary() -> pathlib.Path:
     if not MONOLITHIC.is_file():
-        subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "aeroelastic-monolithic"],
-                       cwd=REPO, check=True)
+        subprocess.run(MONOLITHIC_BUILD, cwd=REPO, check=True)
     return MONOLITHIC
 
 
 def monolithic(model: str = "modified", cg_offset: float = 0.0, duration: float = 20.0, step: float = STEP_S,
                twist_start: float = 0.0, max_step: float | None = None, plain_rk4: bool = False,
                extra_args=(), workdir: os.PathLike | str | None = None) -> dict:
-    """Runs the Rust monolithic integrator (src/aeroelastic.rs); returns its columns
+    """Runs the Rust monolithic integrator (src/aeroelastic.rs, binary in tools/); returns its columns
     (t, h, hd, hdd, phi, phid, phidd, CL, CM) and "summary"."""
     import tempfile
 

@@ -5,6 +5,9 @@ For one model and centre-of-mass offset it runs the response from rest and a sec
 ϕ(0) = δ, and writes into --out DIR: timeseries.csv, time_histories.png, spectra.png,
 phase_planes.png, divergence.png and summary.json. --sweep runs several offsets and prints
 a table like the paper's Table 3.
+
+Exit status: 0 the response stayed bounded; 1 it diverged (or a run failed), with the time and
+the reason on stderr; 2 a bad argument (one line naming it).
 """
 
 from __future__ import annotations
@@ -16,63 +19,134 @@ import pathlib
 import sys
 import time
 
-import numpy as np
+from ..cli import ArgumentParser, Progress, fail, prog_name
+from ..paths import FMU_DIR, REPO
+from . import section
 
-from . import aeroelastic as ae
-from . import analysis as an
 
-REPO = ae.REPO
+class _Lazy:
+    """A module imported when first used: --help and the argument checks need neither numpy,
+    scipy nor fmpy."""
+
+    def __init__(self, name: str):
+        self._name, self._module = name, None
+
+    def __getattr__(self, attr):
+        if self._module is None:
+            import importlib
+
+            self._module = importlib.import_module(self._name, __package__)
+        return getattr(self._module, attr)
+
+
+ae = _Lazy(".aeroelastic")
+an = _Lazy(".analysis")
+master = _Lazy(".master")
+np = _Lazy("numpy")
+PROG = prog_name("dynstall-aeroelastic")
+DEFAULT_SWEEP = [0.0, 0.03, 0.04, 0.05]
+
+
+def build_parser() -> ArgumentParser:
+    p = ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument("--model", default="modified", choices=["quasi_steady", "petot", "modified"],
+                   help="DynamicStall's aerodynamic model")
+    p.add_argument("--cg-offset", type=float, default=0.0,
+                   help="centre of mass aft of the elastic axis, fraction of the chord 2b "
+                        f"(|x| < {section.cg_offset_limit():.4f}: the mass matrix must be positive definite)")
+    p.add_argument("--duration", type=float, default=30.0, help="simulated time, s (> 0)")
+    p.add_argument("--transient", type=float, default=None,
+                   help="time discarded before the response is analysed, s (>= 0; default: min(10, duration/2))")
+    p.add_argument("--coupling", default="implicit", choices=["implicit", "explicit", "monolithic"],
+                   help="co-simulation coupling, or the Rust monolithic integrator")
+    p.add_argument("--step", type=float, default=section.STEP_S, help="communication step, s (> 0)")
+    p.add_argument("--tolerance", type=float, default=1e-10,
+                   help="implicit coupling: interface tolerance, relative (> 0)")
+    p.add_argument("--max-iterations", type=int, default=30, help="implicit coupling: iterations per step (>= 1)")
+    p.add_argument("--interpolation", default="linear", choices=["linear", "hold"],
+                   help="inputs within a step: slopes/means (linear) or held")
+    p.add_argument("--perturbation", type=float, default=0.01,
+                   help="ϕ(0) of the second trajectory, rad (the paper's δ); 0: none")
+    p.add_argument("--plunge-damping", type=float, default=0.0, help="viscous plunge damping, N.s/m")
+    p.add_argument("--twist-damping", type=float, default=0.0, help="viscous twist damping, N.m.s/rad")
+    p.add_argument("--benettin", action=argparse.BooleanOptionalAction, default=True,
+                   help="also the Benettin estimate of the largest exponent (monolithic)")
+    p.add_argument("--benettin-transient", type=float, default=50.0, help="Benettin: transient discarded, s (>= 0)")
+    p.add_argument("--benettin-averaging", type=float, default=200.0, help="Benettin: averaging time, s (> 0)")
+    p.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True, help="write the PNG plots")
+    p.add_argument("--out", default="out/aeroelastic", help="output folder")
+    p.add_argument("--fmu-dir", default=str(FMU_DIR), help="where DynamicStall.fmu and AirfoilSection.fmu are")
+    p.add_argument("--sweep", nargs="*", type=float, default=None, metavar="OFFSET",
+                   help="run these offsets (fractions of the chord; none given: 0 0.03 0.04 0.05) "
+                        "and print a Table-3-like table")
+    return p
+
+
+def check_cg_offset(p: ArgumentParser, option: str, value: float):
+    p.check_finite(option, value)
+    if not section.cg_offset_is_definite(value):
+        p.bad(option, f"{value:g}: |cg_offset| must be < {section.cg_offset_limit():.6f} (fraction of the chord), "
+                      f"else the section's mass matrix (m = {section.MASS_KG:g} kg, I = {section.INERTIA_KGM2:g} "
+                      f"kg.m2, b = {section.SEMICHORD_M:g} m) is not positive definite")
+
+
+def check(p: ArgumentParser, args):
+    """Every argument before any work (exit 2 with one line naming the bad one)."""
+    p.check_positive("--duration", args.duration, "s")
+    p.check_positive("--step", args.step, "s")
+    if args.step > args.duration:
+        p.bad("--step", f"{args.step:g} s: longer than --duration {args.duration:g} s")
+    if args.transient is not None:
+        p.check_positive("--transient", args.transient, "s", allow_zero=True)
+    p.check_positive("--tolerance", args.tolerance)
+    p.check_at_least("--max-iterations", args.max_iterations, 1)
+    p.check_finite("--perturbation", args.perturbation, "rad")
+    p.check_finite("--plunge-damping", args.plunge_damping, "N.s/m")
+    p.check_finite("--twist-damping", args.twist_damping, "N.m.s/rad")
+    p.check_positive("--benettin-transient", args.benettin_transient, "s", allow_zero=True)
+    p.check_positive("--benettin-averaging", args.benettin_averaging, "s")
+    if args.sweep is not None:
+        for cg in args.sweep:
+            check_cg_offset(p, "--sweep", cg)
+    else:
+        check_cg_offset(p, "--cg-offset", args.cg_offset)
+    p.arguments_checked()
+    fmu_dir = pathlib.Path(args.fmu_dir)
+    if args.coupling != "monolithic":
+        for name in ("DynamicStall.fmu", "AirfoilSection.fmu"):
+            if not (fmu_dir / name).is_file():
+                p.bad("--fmu-dir", f"{fmu_dir}: no {name} there (build it with scripts/build-fmu)")
 
 
 def parse(argv=None):
-    p = argparse.ArgumentParser(prog="scripts/aeroelastic", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--model", default="modified", choices=["quasi_steady", "petot", "modified"])
-    p.add_argument("--cg-offset", type=float, default=0.0,
-                   help="centre of mass aft of the elastic axis, fraction of chord (default 0)")
-    p.add_argument("--duration", type=float, default=30.0, help="simulated time, s (default 30)")
-    p.add_argument("--transient", type=float, default=None,
-                   help="time discarded before the response is analysed, s (default: min(10, duration/2))")
-    p.add_argument("--coupling", default="implicit", choices=["implicit", "explicit", "monolithic"],
-                   help="co-simulation coupling, or the Rust monolithic integrator (default implicit)")
-    p.add_argument("--step", type=float, default=ae.STEP_S, help="communication step, s (default 0.00314)")
-    p.add_argument("--tolerance", type=float, default=1e-10, help="implicit coupling: interface tolerance")
-    p.add_argument("--max-iterations", type=int, default=30, help="implicit coupling: iterations per step")
-    p.add_argument("--interpolation", default="linear", choices=["linear", "hold"],
-                   help="inputs within a step: slopes/means (linear) or held (default linear)")
-    p.add_argument("--perturbation", type=float, default=0.01,
-                   help="ϕ(0) of the second trajectory, rad (default 0.01, the paper's δ); 0: none")
-    p.add_argument("--plunge-damping", type=float, default=0.0, help="N.s/m (default 0)")
-    p.add_argument("--twist-damping", type=float, default=0.0, help="N.m.s/rad (default 0)")
-    p.add_argument("--benettin", action=argparse.BooleanOptionalAction, default=True,
-                   help="also the Benettin estimate of the largest exponent (monolithic; default on)")
-    p.add_argument("--benettin-transient", type=float, default=50.0, help="s (default 50)")
-    p.add_argument("--benettin-averaging", type=float, default=200.0, help="s (default 200)")
-    p.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True)
-    p.add_argument("--out", default="out/aeroelastic", help="output folder (default out/aeroelastic)")
-    p.add_argument("--fmu-dir", default=str(ae.FMU_DIR), help="where DynamicStall.fmu and AirfoilSection.fmu are")
-    p.add_argument("--sweep", nargs="*", type=float, default=None, metavar="OFFSET",
-                   help="run these offsets (default 0 0.03 0.04 0.05) and print a Table-3-like table")
-    return p.parse_args(argv)
+    p = build_parser()
+    args = p.parse_args(argv)
+    check(p, args)
+    return args
 
 
 # --------------------------------------------------------------------------- running
 
 
-def simulate(args, cg_offset: float, twist_start: float) -> dict:
+def simulate(args, cg_offset: float, twist_start: float, progress: Progress | None = None) -> dict:
     """One trajectory: columns (t, h, hd, hdd, phi, phid, phidd, CL, CM, ...), and how it ended."""
+    n_steps = int(round(args.duration / args.step))
     if args.coupling == "monolithic":
         extra = ["--plunge-damping", repr(args.plunge_damping), "--twist-damping", repr(args.twist_damping)]
         m = ae.monolithic(model=args.model, cg_offset=cg_offset, duration=args.duration, step=args.step,
                           twist_start=twist_start, extra_args=extra)
         s = m.pop("summary")
         cols = {k: v for k, v in m.items()}
+        if progress is not None:
+            progress.update(n_steps)
         return {"columns": cols, "diverged_at": s["diverged_at_s"], "reason": s["diverged_reason"],
                 "iterations": None, "unconverged_steps": 0}
     section = {"plunge_damping": args.plunge_damping, "twist_damping": args.twist_damping}
-    r = ae.run(args.duration, model=args.model, cg_offset=cg_offset, coupling=args.coupling, step=args.step,
-               twist_start=twist_start, fmu_dir=args.fmu_dir, tolerance=args.tolerance,
-               max_iterations=args.max_iterations, interpolation=args.interpolation, section_parameters=section)
+    sim = ae.build(model=args.model, cg_offset=cg_offset, coupling=args.coupling, step=args.step,
+                   twist_start=twist_start, fmu_dir=args.fmu_dir, tolerance=args.tolerance,
+                   max_iterations=args.max_iterations, interpolation=args.interpolation,
+                   section_parameters=section)
+    r = sim.run(args.duration, progress=progress.update if progress is not None else None)
     cols = ae.as_columns(r)
     its = np.concatenate([[0], r.iterations]).astype(float) if len(r.time) else np.zeros(0)
     cols["iterations"] = its[: len(r.time)]
@@ -112,12 +186,25 @@ def lyapunov_two_trajectories(a: dict, b: dict, delta: float) -> dict:
     return out
 
 
-def run_case(args, cg_offset: float, out_dir: pathlib.Path, quiet: bool = False) -> dict:
+def steps_of_case(args) -> int:
+    """Communication steps of one case: its trajectories (one, or two with --perturbation)."""
+    return int(round(args.duration / args.step)) * (2 if args.perturbation else 1)
+
+
+def run_case(args, cg_offset: float, out_dir: pathlib.Path, quiet: bool = False,
+             progress: Progress | None = None) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.time()
     transient = args.transient if args.transient is not None else min(10.0, args.duration / 2)
-    main = simulate(args, cg_offset, 0.0)
-    perturbed = simulate(args, cg_offset, args.perturbation) if args.perturbation else None
+    own = progress is None
+    if own:
+        progress = Progress(steps_of_case(args), f"{PROG}: {100 * cg_offset:g} %", "steps")
+    try:
+        main = simulate(args, cg_offset, 0.0, progress)
+        perturbed = simulate(args, cg_offset, args.perturbation, progress) if args.perturbation else None
+    finally:
+        if own:
+            progress.close()
     cols = main["columns"]
     result = analyse(cols, transient)
     lyap = lyapunov_two_trajectories(cols, perturbed["columns"], args.perturbation) if perturbed else {}
@@ -268,10 +355,10 @@ def plot(out_dir: pathlib.Path, cols: dict, perturbed: dict | None, s: dict, lya
         fig, ax = plt.subplots(1, 2, figsize=(11, 5))
         ax[0].plot(cols["h"][w], cols["hd"][w], lw=0.5)
         ax[0].set_xlabel("h (m)")
-        ax[0].set_ylabel("ḣ (m/s)")
+        ax[0].set_ylabel(r"$\dot{h}$ (m/s)")
         ax[1].plot(cols["phi"][w], cols["phid"][w], lw=0.5)
-        ax[1].set_xlabel("ϕ (rad)")
-        ax[1].set_ylabel("ϕ̇ (rad/s)")
+        ax[1].set_xlabel(r"$\phi$ (rad)")
+        ax[1].set_ylabel(r"$\dot{\phi}$ (rad/s)")
         for a in ax:
             a.grid(alpha=0.3)
         fig.suptitle(f"phase planes, t ≥ {transient:g} s — {title}")
@@ -334,22 +421,41 @@ def fmt(x):
     return "—" if x is None else f"{x:.3f}"
 
 
+def diverged_line(s: dict) -> str:
+    return (f"model {s['model']}, cg_offset {s['cg_offset']:g}: DIVERGED at t = {s['diverged_at_s']:.4f} s: "
+            f"{s['diverged_reason']}")
+
+
 def main(argv=None) -> int:
     args = parse(argv)
     out = pathlib.Path(args.out)
-    if args.sweep is not None:
-        offsets = args.sweep or [0.0, 0.03, 0.04, 0.05]
-        summaries = []
-        for cg in offsets:
-            s = run_case(args, cg, out / f"cg_{cg:.3f}", quiet=True)
-            summaries.append(s)
-            print(f"offset {100 * cg:g} %: done in {s['runtime_s']:.1f} s", file=sys.stderr)
-        text = table(summaries)
-        (out / "table3.txt").write_text(text + "\n")
-        print(text)
-        print(f"\nwritten: {out}/cg_*/ and {out}/table3.txt")
-        return 0
-    run_case(args, args.cg_offset, out)
+    try:
+        if args.sweep is not None:
+            offsets = args.sweep or DEFAULT_SWEEP
+            summaries = []
+            with Progress(steps_of_case(args) * len(offsets), f"{PROG}: sweep of {len(offsets)} offsets",
+                          "steps") as progress:
+                for cg in offsets:
+                    progress.note(f"{100 * cg:g} %")
+                    s = run_case(args, cg, out / f"cg_{cg:.3f}", quiet=True, progress=progress)
+                    summaries.append(s)
+                    if not progress.interactive:
+                        print(f"offset {100 * cg:g} %: done in {s['runtime_s']:.1f} s", file=sys.stderr)
+            text = table(summaries)
+            (out / "table3.txt").write_text(text + "\n")
+            print(text)
+            print(f"\nwritten: {out}/cg_*/ and {out}/table3.txt")
+            diverged = [s for s in summaries if s["diverged_at_s"] is not None]
+            if diverged:
+                return fail(PROG, "\n".join(diverged_line(s) for s in diverged))
+            return 0
+        s = run_case(args, args.cg_offset, out)
+    except master.CoSimulationError as e:  # a set-up the FMUs refused: not a divergence
+        return fail(PROG, f"the co-simulation could not start: {e}")
+    except Exception as e:  # e.g. the monolithic integrator failed
+        return fail(PROG, f"the run failed: {type(e).__name__}: {e}")
+    if s["diverged_at_s"] is not None:
+        return fail(PROG, diverged_line(s))
     return 0
 
 

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """fmpy-driven benchmark of the packaged DynamicStall FMU (run by scripts/bench).
 
 Two host loops over 10,000 communication steps of 0.00314 s, model = modified in deep
@@ -10,22 +9,24 @@ stall (θ = 15 ± 10 deg, k = 0.1, M = 0.3), rates = inputs, one substep per ste
                     CL, CM, CD every step (instantiation and initialization included).
 Wall time per step over repeated runs (and, for the loop, thread CPU time); the FMU's
 share is computed by bench_report.py from the C-ABI CPU time per step (bench_cabi) of
-the same work over the loop's CPU time per step.
+the same work over the loop's CPU time per step. Console script: dynstall-bench-fmpy.
 """
 
-import argparse
 import json
 import math
 import pathlib
 import shutil
 import statistics
+import sys
 import time
 
 import numpy as np
-from fmpy import extract, read_model_description, simulate_fmu
-from fmpy.fmi2 import FMU2Slave
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
+from .cli import ArgumentParser, Progress, prog_name
+from .fmu import Fmu
+from .paths import DEFAULT_FMU, REPO
+
+PROG = prog_name("dynstall-bench-fmpy")
 STEP_S = 0.00314
 INPUTS = ["pitch", "pitch_rate", "pitch_acceleration", "plunge", "plunge_velocity",
           "plunge_acceleration", "velocity", "velocity_rate"]
@@ -41,11 +42,11 @@ def inputs_at(t, mean_deg=15.0, amplitude_deg=10.0, k=0.1, mach=0.3, a=330.0, b=
     return [mean + amp * s, amp * w * c, -amp * w * w * s, 0.0, 0.0, 0.0, v, 0.0]
 
 
-def loop_once(unzipped, md, steps, table):
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
-    slave.instantiate()
+def loop_once(fmu: Fmu, steps, table):
+    # the package's FMU helper; loggingOn = false (only warnings and errors reach the logger)
+    inst = fmu.new(name="bench", logging_on=False)
+    slave = inst.fmu
+    vr = {n: v.valueReference for n, v in inst.vars.items()}
     slave.setInteger([vr["model"], vr["rates"]], [3, 1])
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
@@ -60,12 +61,13 @@ def loop_once(unzipped, md, steps, table):
         slave.getReal(out_vrs)
         t += STEP_S
     wall, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
-    slave.terminate()
-    slave.freeInstance()
+    inst.free()
     return wall / steps, cpu / steps
 
 
 def simulate_once(unzipped, steps, signals):
+    from fmpy import simulate_fmu
+
     start = time.perf_counter()
     simulate_fmu(str(unzipped), start_time=0.0, stop_time=steps * STEP_S, step_size=STEP_S,
                  output_interval=STEP_S, start_values={"model": 3, "rates": 1},
@@ -73,18 +75,27 @@ def simulate_once(unzipped, steps, signals):
     return (time.perf_counter() - start) / steps
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--fmu", default=str(REPO / "target" / "fmu" / "DynamicStall.fmu"))
-    p.add_argument("--steps", type=int, default=10_000)
-    p.add_argument("--repeats", type=int, default=7)
-    p.add_argument("--json", help="write the samples here")
-    args = p.parse_args()
+def build_parser() -> ArgumentParser:
+    p = ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument("--fmu", default=str(DEFAULT_FMU), help="the DynamicStall FMU")
+    p.add_argument("--steps", type=int, default=10_000, help="communication steps per run, 1 (>= 1)")
+    p.add_argument("--repeats", type=int, default=7, help="timed runs of the loop, 1 (>= 1; simulate_fmu: half)")
+    p.add_argument("--json", help="write the samples here (JSON)")
+    return p
+
+
+def main(argv=None) -> int:
+    p = build_parser()
+    args = p.parse_args(argv)
+    p.check_at_least("--steps", args.steps, 1)
+    p.check_at_least("--repeats", args.repeats, 1)
+    p.arguments_checked()
+    if not pathlib.Path(args.fmu).is_file():
+        p.bad("--fmu", f"{args.fmu} not found (build it with scripts/build-fmu)")
 
     unzipped = pathlib.Path(REPO / "target" / "bench" / "fmpy-unzipped")
     shutil.rmtree(unzipped, ignore_errors=True)
-    extract(args.fmu, str(unzipped))
-    md = read_model_description(str(unzipped))
+    fmu = Fmu(args.fmu, unzip_dir=unzipped)
 
     table = [inputs_at(k * STEP_S) for k in range(args.steps)]
     # Input signals for simulate_fmu: one row per communication point (and the end).
@@ -92,11 +103,19 @@ def main():
     dtype = [("time", np.float64)] + [(n, np.float64) for n in INPUTS]
     signals = np.array([tuple([t] + inputs_at(t)) for t in times], dtype=dtype)
 
-    loop_once(unzipped, md, min(args.steps, 1000), table)  # warm-up: load the library
-    runs = [loop_once(unzipped, md, args.steps, table) for _ in range(args.repeats)]
+    loop_once(fmu, min(args.steps, 1000), table)  # warm-up: load the library
+    n_simulate = max(1, args.repeats // 2)
+    with Progress(args.repeats + n_simulate, "fmpy benchmark", "runs") as progress:
+        runs = []
+        for _ in range(args.repeats):
+            runs.append(loop_once(fmu, args.steps, table))
+            progress.update()
+        simulate = []
+        for _ in range(n_simulate):
+            simulate.append(simulate_once(unzipped, args.steps, signals) * 1e9)
+            progress.update()
     loop = [wall * 1e9 for wall, _ in runs]
     loop_cpu = [cpu * 1e9 for _, cpu in runs]
-    simulate = [simulate_once(unzipped, args.steps, signals) * 1e9 for _ in range(max(1, args.repeats // 2))]
 
     rows = [
         {"suite": "fmpy", "name": "fmpy_loop", "model": "modified", "case": "deep_stall", "unit": "ns",
@@ -114,7 +133,8 @@ def main():
               f"min–max {min(r['samples']):.0f}–{max(r['samples']):.0f}")
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps({"suite": "fmpy", "step_s": STEP_S, "results": rows}, indent=2))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -8,7 +8,8 @@
   lyapunov   5 %: Benettin's estimate against the step and the averaging time, and the
              paper's two-trajectory slope against its fit window (co-simulation)
 
-Run: PYTHONPATH=scripts .venv/bin/python -m dscosim.study SUBCOMMAND
+Run: .venv/bin/dynstall-aeroelastic-study SUBCOMMAND (after scripts/setup-venv; needs the FMUs and
+target/release/aeroelastic-monolithic, which scripts/aeroelastic builds)
 """
 
 from __future__ import annotations
@@ -116,13 +117,14 @@ def lyapunov():
             print(f"     window {window[0]:.2f}..{window[1]:.2f} s: {e['slope_per_s']:.3f} /s")
 
 
-def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
+def main(argv=None) -> int:
+    from ..cli import ArgumentParser
+
     commands = {"coupling": coupling, "steps": steps, "route": route, "lyapunov": lyapunov}
-    if not argv or argv[0] not in commands:
-        print(__doc__)
-        return 2
-    commands[argv[0]]()
+    p = ArgumentParser(prog="dynstall-aeroelastic-study", description=__doc__)
+    p.add_argument("command", choices=list(commands), help="the measurement to run")
+    args = p.parse_args(argv)
+    commands[args.command]()
     return 0
 
 
