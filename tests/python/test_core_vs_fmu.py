@@ -1,6 +1,6 @@
 """The FMU through fmpy gives the same numbers as the Rust model called directly.
 
-Truth: `core-run` (src/bin/core_run.rs) runs `slave::DynamicStall` through the
+Truth: `core-run` (tools/src/bin/core_run.rs) runs `models::dynamic_stall::DynamicStall` through the
 `model::Model` trait — the same parameters, kinematics, substep logic and outputs, but
 no C ABI, no FMI layer, no fmpy — and writes every input it set and every output it read
 in Rust's shortest round-trip form. Here the packaged FMU is driven through fmpy's
