@@ -12,6 +12,10 @@ use std::path::Path;
 struct Fmd {
     #[serde(rename = "@guid")]
     guid: String,
+    #[serde(rename = "@numberOfEventIndicators", default)]
+    number_of_event_indicators: Option<usize>,
+    #[serde(rename = "ModelExchange", default)]
+    model_exchange: Option<CoSimulation>,
     #[serde(rename = "CoSimulation")]
     co_simulation: CoSimulation,
     #[serde(rename = "TypeDefinitions", default)]
@@ -86,6 +90,8 @@ struct ScalarVariable {
     causality: Option<String>,
     #[serde(rename = "@variability", default)]
     variability: Option<String>,
+    #[serde(rename = "@initial", default)]
+    initial: Option<String>,
     #[serde(rename = "Real")]
     real: Option<TypeAttrs>,
     #[serde(rename = "Integer")]
@@ -106,12 +112,19 @@ struct TypeAttrs {
     unit: Option<String>,
     #[serde(rename = "@declaredType", default)]
     declared_type: Option<String>,
+    /// Real only: the index of the state this variable is the derivative of.
+    #[serde(rename = "@derivative", default)]
+    derivative: Option<usize>,
+    #[serde(rename = "@nominal", default)]
+    nominal: Option<String>,
 }
 
 #[derive(Deserialize)]
 struct ModelStructure {
     #[serde(rename = "Outputs", default)]
     outputs: Option<Unknowns>,
+    #[serde(rename = "Derivatives", default)]
+    derivatives: Option<Unknowns>,
     #[serde(rename = "InitialUnknowns", default)]
     initial_unknowns: Option<Unknowns>,
 }
@@ -240,7 +253,7 @@ fn generate(file: &Path, module: &str, out: &mut String) -> String {
             "        Variable {{ name: {:?}, value_reference: {}, var_type: VarType::{ty}, causality: Causality::{causality}, variability: Variability::{variability}, unit: {unit:?}, start: {start}, items: {items} }},",
             v.name, v.value_reference
         );
-        let _ = writeln!(consts, "        pub const {}: usize = {i};", v.name.to_uppercase());
+        let _ = writeln!(consts, "        pub const {}: usize = {i};", const_name(&v.name));
         if ty == "Enumeration" {
             if let Some(d) = &attrs.declared_type {
                 for (val, n) in &enums[d] {
@@ -254,12 +267,16 @@ fn generate(file: &Path, module: &str, out: &mut String) -> String {
     // dependencies point to inputs.
     let outputs: Vec<usize> =
         vars.iter().enumerate().filter(|(_, v)| v.causality.as_deref() == Some("output")).map(|(i, _)| i + 1).collect();
-    for (section, list) in [("Outputs", &fmd.model_structure.outputs), ("InitialUnknowns", &fmd.model_structure.initial_unknowns)] {
-        let listed: Vec<usize> = list.as_ref().map(|u| u.unknowns.iter().map(|x| x.index).collect()).unwrap_or_default();
-        if section == "Outputs" && listed != outputs {
+    {
+        let listed: Vec<usize> =
+            fmd.model_structure.outputs.as_ref().map(|u| u.unknowns.iter().map(|x| x.index).collect()).unwrap_or_default();
+        if listed != outputs {
             fail(file, format!("ModelStructure/Outputs lists {listed:?}, the outputs are {outputs:?}"));
         }
-        for u in list.iter().flat_map(|u| u.unknowns.iter()) {
+    }
+    {
+        let section = "InitialUnknowns";
+        for u in fmd.model_structure.initial_unknowns.iter().flat_map(|u| u.unknowns.iter()) {
             for d in u.dependencies.as_deref().unwrap_or("").split_whitespace() {
                 let d: usize = d.parse().unwrap_or_else(|_| fail(file, format!("{section}: bad dependency {d}")));
                 let ok = vars.get(d.wrapping_sub(1)).map(|v| v.causality.as_deref() == Some("input")).unwrap_or(false);
@@ -269,6 +286,106 @@ fn generate(file: &Path, module: &str, out: &mut String) -> String {
             }
         }
     }
+    // Model Exchange: the continuous states in the order of ModelStructure/Derivatives
+    // (the order of fmi2GetContinuousStates), each the `derivative` target of its
+    // derivative; their nominal values; the event indicators.
+    if let Some(me) = &fmd.model_exchange {
+        if me.model_identifier != fmd.co_simulation.model_identifier {
+            fail(file, format!(
+                "ModelExchange modelIdentifier {} differs from CoSimulation's {}",
+                me.model_identifier, fmd.co_simulation.model_identifier
+            ));
+        }
+    }
+    let real_attrs = |i: usize| vars.get(i).and_then(|v| v.real.as_ref());
+    let continuous = |i: usize| {
+        real_attrs(i).is_some() && vars[i].variability.as_deref().unwrap_or("continuous") == "continuous"
+    };
+    let mut states = Vec::new();
+    let mut derivatives = Vec::new();
+    let mut nominals = Vec::new();
+    for u in fmd.model_structure.derivatives.iter().flat_map(|d| d.unknowns.iter()) {
+        let d = u.index.wrapping_sub(1);
+        let Some(state) = real_attrs(d).and_then(|a| a.derivative) else {
+            fail(file, format!("ModelStructure/Derivatives: variable {} has no derivative attribute", u.index))
+        };
+        let x = state.wrapping_sub(1);
+        if !continuous(d) || !continuous(x) {
+            fail(file, format!("ModelStructure/Derivatives: {} and its state {state} must be continuous Reals", u.index));
+        }
+        if states.contains(&x) {
+            fail(file, format!("state {state} has two derivatives"));
+        }
+        let nominal = match real_attrs(x).and_then(|a| a.nominal.as_deref()) {
+            None => 1.0,
+            Some(t) => t.parse::<f64>().ok().filter(|n| *n > 0.0 && n.is_finite()).unwrap_or_else(|| {
+                fail(file, format!("{}: nominal {t} is not a number > 0", vars[x].name))
+            }),
+        };
+        states.push(x);
+        derivatives.push(d);
+        nominals.push(nominal);
+    }
+    for (i, v) in vars.iter().enumerate() {
+        if v.real.as_ref().and_then(|a| a.derivative).is_some() && !derivatives.contains(&i) {
+            fail(file, format!("{} has a derivative attribute but is not in ModelStructure/Derivatives", v.name));
+        }
+    }
+    if fmd.model_exchange.is_none() && !states.is_empty() {
+        fail(file, "continuous states are declared without a ModelExchange element".into());
+    }
+    // Outputs and Derivatives depend on inputs and states (the knowns of Continuous-Time
+    // Mode); InitialUnknowns on inputs (the states start from calculated values).
+    let is_input = |d: usize| vars.get(d.wrapping_sub(1)).map(|v| v.causality.as_deref() == Some("input")).unwrap_or(false);
+    for (section, list) in [("Outputs", &fmd.model_structure.outputs), ("Derivatives", &fmd.model_structure.derivatives)] {
+        for u in list.iter().flat_map(|u| u.unknowns.iter()) {
+            for d in u.dependencies.as_deref().unwrap_or("").split_whitespace() {
+                let d: usize = d.parse().unwrap_or_else(|_| fail(file, format!("{section}: bad dependency {d}")));
+                if !(is_input(d) || states.contains(&d.wrapping_sub(1))) {
+                    fail(file, format!("{section}: unknown {} depends on {d}, which is neither an input nor a state", u.index));
+                }
+            }
+        }
+    }
+    // InitialUnknowns: exactly the outputs, calculated parameters, and the states and
+    // derivatives whose initial is calculated or approx (FMI 2.0, ModelStructure), in order.
+    let initial_of = |i: usize| -> &str {
+        let v = &vars[i];
+        let dflt = match v.causality.as_deref() {
+            Some("output") | Some("local") | Some("calculatedParameter") => "calculated",
+            _ => "exact",
+        };
+        v.initial.as_deref().unwrap_or(dflt)
+    };
+    let mut expected: Vec<usize> = vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| matches!(v.causality.as_deref(), Some("output") | Some("calculatedParameter")))
+        .map(|(i, _)| i)
+        .collect();
+    for &i in states.iter().chain(derivatives.iter()) {
+        if matches!(initial_of(i), "calculated" | "approx") {
+            expected.push(i);
+        }
+    }
+    expected.sort();
+    expected.dedup();
+    let expected: Vec<usize> = expected.into_iter().map(|i| i + 1).collect();
+    let listed: Vec<usize> =
+        fmd.model_structure.initial_unknowns.iter().flat_map(|u| u.unknowns.iter().map(|x| x.index)).collect();
+    if listed != expected {
+        fail(file, format!("ModelStructure/InitialUnknowns lists {listed:?}; FMI 2.0 asks for {expected:?} in this order"));
+    }
+    let n_events = fmd.number_of_event_indicators.unwrap_or(0);
+    let list = |xs: &[usize]| xs.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ");
+    let _ = writeln!(out, "    /// Table indices of the continuous states, in the order of ModelStructure/Derivatives.");
+    let _ = writeln!(out, "    pub static STATES: &[usize] = &[{}];", list(&states));
+    let _ = writeln!(out, "    /// Table indices of their derivatives, in the same order.");
+    let _ = writeln!(out, "    pub static DERIVATIVES: &[usize] = &[{}];", list(&derivatives));
+    let noms: Vec<String> = nominals.iter().map(|n| format!("{n:?}")).collect();
+    let _ = writeln!(out, "    pub static STATE_NOMINALS: &[f64] = &[{}];", noms.join(", "));
+    let _ = writeln!(out, "    pub const NUMBER_OF_EVENT_INDICATORS: usize = {n_events};");
+    let _ = writeln!(out, "    pub const MODEL_EXCHANGE: bool = {};", fmd.model_exchange.is_some());
     let _ = writeln!(out, "    pub static VARIABLES: &[Variable] = &[\n{table}    ];");
     let _ = writeln!(out, "    /// Table indices of the variables, by name.\n    pub mod idx {{\n{consts}    }}");
     let _ = writeln!(out, "    fn lookup(accessor: VarType, vr: u32) -> Option<usize> {{\n        match (accessor, vr) {{");
@@ -280,10 +397,17 @@ fn generate(file: &Path, module: &str, out: &mut String) -> String {
     let _ = writeln!(out, "            _ => None,\n        }}\n    }}");
     let _ = writeln!(
         out,
-        "    pub static DESCRIPTION: Description = Description {{ model_identifier: MODEL_IDENTIFIER, guid: GUID, log_categories: LOG_CATEGORIES, variables: VARIABLES, lookup }};"
+        "    pub static DESCRIPTION: Description = Description {{ model_identifier: MODEL_IDENTIFIER, guid: GUID, log_categories: LOG_CATEGORIES, variables: VARIABLES, lookup, model_exchange: MODEL_EXCHANGE, states: STATES, derivatives: DERIVATIVES, state_nominals: STATE_NOMINALS, number_of_event_indicators: NUMBER_OF_EVENT_INDICATORS }};"
     );
     let _ = writeln!(out, "}}");
     fmd.co_simulation.model_identifier
+}
+
+/// The Rust constant of a variable name: upper case, anything not alphanumeric an
+/// underscore, none leading or trailing (`der(lift_stall_rate)` -> `DER_LIFT_STALL_RATE`).
+fn const_name(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_uppercase() } else { '_' }).collect();
+    s.trim_matches('_').to_string()
 }
 
 /// `DynamicStall` -> `dynamic_stall`: the Rust module of a model identifier.

@@ -80,6 +80,17 @@ pub struct Description {
     pub variables: &'static [Variable],
     /// Maps a value reference of a given accessor type to its table index.
     pub lookup: fn(VarType, u32) -> Option<usize>,
+    /// Whether the model description has a `<ModelExchange>` element.
+    pub model_exchange: bool,
+    /// Table indices of the continuous states, in the order of ModelStructure/Derivatives
+    /// (the order of the arrays of fmi2GetContinuousStates and fmi2GetDerivatives).
+    pub states: &'static [usize],
+    /// Table indices of the states' derivatives, in the same order.
+    pub derivatives: &'static [usize],
+    /// The states' `nominal` attributes (1 where none is given).
+    pub state_nominals: &'static [f64],
+    /// `numberOfEventIndicators`.
+    pub number_of_event_indicators: usize,
 }
 
 impl Description {
@@ -134,7 +145,15 @@ pub struct Environment {
     pub resource_dir: Option<std::path::PathBuf>,
 }
 
-/// A co-simulation model behind the generic FMI layer.
+/// Which FMI 2.0 interface an instance was created for (`fmuType` of fmi2Instantiate).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface {
+    ModelExchange,
+    CoSimulation,
+}
+
+/// A model behind the generic FMI layer: Co-Simulation, and Model Exchange when its
+/// description has continuous states or event indicators.
 ///
 /// The layer has already checked the FMI state, the value reference, the accessor
 /// type, causality and variability (which variables may be set when), and that a
@@ -187,4 +206,48 @@ pub trait Model: Send {
     fn save(&self, out: &mut crate::state_codec::Writer);
     /// Reads what `save` wrote. On error the model is unchanged.
     fn restore(&mut self, input: &mut crate::state_codec::Reader<'_>) -> ModelResult<()>;
+
+    // ------------------------------------------------------------ Model Exchange
+    //
+    // The layer has checked the state machine (FMI 2.0 chapter 3), that array lengths equal
+    // `description().states.len()` / `number_of_event_indicators`, and that the states set
+    // are finite. A model without continuous states or event indicators keeps the defaults.
+
+    /// Called once, right after creation, for an instance of Model Exchange; the model then
+    /// keeps its interface through fmi2Reset and FMU states. (Co-Simulation: never called.)
+    fn set_model_exchange(&mut self) {}
+
+    /// The continuous states, in the order of `description().states`.
+    fn continuous_states(&self, _x: &mut [f64]) {}
+
+    /// Sets the continuous states (fmi2SetContinuousStates).
+    fn set_continuous_states(&mut self, _x: &[f64]) {}
+
+    /// fmi2SetTime (finite, checked).
+    fn set_time(&mut self, _t: f64) {}
+
+    /// dx/dt at the current time, inputs and states, with the discrete states (modes) of the
+    /// last event: the same functions the model's Co-Simulation step integrates. On error
+    /// (an input out of range) the message names it and `dx` is not to be used.
+    fn derivatives(&mut self, _dx: &mut [f64]) -> ModelResult<()> {
+        Ok(())
+    }
+
+    /// The event indicators at the current time, inputs and states: an event is due where
+    /// one changes sign.
+    fn event_indicators(&mut self, _z: &mut [f64]) -> ModelResult<()> {
+        Ok(())
+    }
+
+    /// fmi2NewDiscreteStates: the discrete states (modes) updated from the present time,
+    /// inputs and states. Returns whether any changed.
+    fn update_discrete_states(&mut self, _log: &mut dyn Log) -> ModelResult<bool> {
+        Ok(false)
+    }
+
+    /// The nominal values of the continuous states (fmi2GetNominalsOfContinuousStates): the
+    /// model description's `nominal` attributes, unless a model knows better.
+    fn nominals(&self, out: &mut [f64]) {
+        out.copy_from_slice(self.description().state_nominals);
+    }
 }

@@ -9,6 +9,15 @@
   generationTool="DynamicStall (Rust)"
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
+  <ModelExchange
+    modelIdentifier="AirfoilSection"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
   <CoSimulation
     modelIdentifier="AirfoilSection"
     needsExecutionTool="false"
@@ -73,32 +82,32 @@
     <!-- 3 -->
     <ScalarVariable name="plunge" valueReference="10" causality="output" variability="continuous"
       description="plunge h of the elastic axis, positive down">
-      <Real unit="m"/>
+      <Real unit="m" nominal="0.01"/>
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="plunge_velocity" valueReference="11" causality="output" variability="continuous"
       description="plunge velocity dh/dt, positive down">
-      <Real unit="m/s"/>
+      <Real unit="m/s" derivative="3" nominal="0.1"/>
     </ScalarVariable>
     <!-- 5 -->
     <ScalarVariable name="plunge_acceleration" valueReference="12" causality="output" variability="continuous"
       description="plunge acceleration d2h/dt2 from Eq. 24 with the current lift and moment">
-      <Real unit="m/s2"/>
+      <Real unit="m/s2" derivative="4"/>
     </ScalarVariable>
     <!-- 6 -->
     <ScalarVariable name="twist" valueReference="13" causality="output" variability="continuous"
       description="elastic twist phi about the elastic axis, nose up positive">
-      <Real unit="rad" displayUnit="deg"/>
+      <Real unit="rad" nominal="0.01" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 7 -->
     <ScalarVariable name="twist_rate" valueReference="14" causality="output" variability="continuous"
       description="twist rate d(phi)/dt">
-      <Real unit="rad/s" displayUnit="deg/s"/>
+      <Real unit="rad/s" derivative="6" nominal="0.1" displayUnit="deg/s"/>
     </ScalarVariable>
     <!-- 8 -->
     <ScalarVariable name="twist_acceleration" valueReference="15" causality="output" variability="continuous"
       description="twist acceleration d2(phi)/dt2 from Eq. 24 with the current lift and moment">
-      <Real unit="rad/s2" displayUnit="deg/s2"/>
+      <Real unit="rad/s2" derivative="7" displayUnit="deg/s2"/>
     </ScalarVariable>
     <!-- 9 -->
     <ScalarVariable name="mass" valueReference="100" causality="parameter" variability="fixed"
@@ -178,13 +187,19 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="3" dependencies=""/>
-      <Unknown index="4" dependencies=""/>
-      <Unknown index="5" dependencies="1 2"/>
-      <Unknown index="6" dependencies=""/>
-      <Unknown index="7" dependencies=""/>
-      <Unknown index="8" dependencies="1 2"/>
+      <Unknown index="3" dependencies="3"/>
+      <Unknown index="4" dependencies="4"/>
+      <Unknown index="5" dependencies="1 2 3 4 6 7"/>
+      <Unknown index="6" dependencies="6"/>
+      <Unknown index="7" dependencies="7"/>
+      <Unknown index="8" dependencies="1 2 3 4 6 7"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="4" dependencies="4"/>
+      <Unknown index="5" dependencies="1 2 3 4 6 7"/>
+      <Unknown index="7" dependencies="7"/>
+      <Unknown index="8" dependencies="1 2 3 4 6 7"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
       <Unknown index="4"/>

@@ -8,7 +8,16 @@
   version="0.1.0"
   generationTool="DynamicStall (Rust)"
   variableNamingConvention="flat"
-  numberOfEventIndicators="0">
+  numberOfEventIndicators="1">
+  <ModelExchange
+    modelIdentifier="DynamicStall"
+    needsExecutionTool="false"
+    completedIntegratorStepNotNeeded="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>
   <CoSimulation
     modelIdentifier="DynamicStall"
     needsExecutionTool="false"
@@ -27,6 +36,7 @@
     <Unit name="m"><BaseUnit m="1"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
+    <Unit name="m/s3"><BaseUnit m="1" s="-3"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
     <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
     <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
@@ -340,42 +350,42 @@
     <!-- 53 -->
     <ScalarVariable name="lift_circulatory_state" valueReference="200" causality="local" variability="continuous" initial="calculated"
       description="Gamma_1, circulatory lift state (Eq. 2 or 17), in lift-coefficient times velocity">
-      <Real unit="m/s"/>
+      <Real unit="m/s" nominal="100"/>
     </ScalarVariable>
     <!-- 54 -->
     <ScalarVariable name="lift_circulatory_rate" valueReference="201" causality="local" variability="continuous" initial="calculated"
       description="d(Gamma_1)/dt">
-      <Real unit="m/s2"/>
+      <Real unit="m/s2" derivative="53"/>
     </ScalarVariable>
     <!-- 55 -->
     <ScalarVariable name="lift_stall_state" valueReference="202" causality="local" variability="continuous" initial="calculated"
       description="Gamma_2, stalled-domain lift state (Eq. 3 / 18)">
-      <Real unit="m/s"/>
+      <Real unit="m/s" nominal="100"/>
     </ScalarVariable>
     <!-- 56 -->
     <ScalarVariable name="lift_stall_rate" valueReference="203" causality="local" variability="continuous" initial="calculated"
       description="d(Gamma_2)/dt">
-      <Real unit="m/s2"/>
+      <Real unit="m/s2" derivative="55" nominal="10000"/>
     </ScalarVariable>
     <!-- 57 -->
     <ScalarVariable name="moment_stall_state" valueReference="204" causality="local" variability="continuous" initial="calculated"
       description="Gamma_m2, stalled-domain moment state (Eq. 5)">
-      <Real unit="m/s"/>
+      <Real unit="m/s" nominal="10"/>
     </ScalarVariable>
     <!-- 58 -->
     <ScalarVariable name="moment_stall_rate" valueReference="205" causality="local" variability="continuous" initial="calculated"
       description="d(Gamma_m2)/dt">
-      <Real unit="m/s2"/>
+      <Real unit="m/s2" derivative="57" nominal="1000"/>
     </ScalarVariable>
     <!-- 59 -->
     <ScalarVariable name="drag_stall_state" valueReference="206" causality="local" variability="continuous" initial="calculated"
       description="Gamma_d2, stalled-domain drag state (Eq. 7)">
-      <Real unit="m/s"/>
+      <Real unit="m/s" nominal="10"/>
     </ScalarVariable>
     <!-- 60 -->
     <ScalarVariable name="drag_stall_rate" valueReference="207" causality="local" variability="continuous" initial="calculated"
       description="d(Gamma_d2)/dt">
-      <Real unit="m/s2"/>
+      <Real unit="m/s2" derivative="59" nominal="1000"/>
     </ScalarVariable>
     <!-- 61 -->
     <ScalarVariable name="substeps" valueReference="300" causality="local" variability="discrete" initial="calculated"
@@ -392,19 +402,54 @@
       description="airfoil=table: zero-lift angle, used with polar_lift_slope when that is > 0">
       <Real unit="rad" displayUnit="deg" start="0"/>
     </ScalarVariable>
+    <!-- 64 -->
+    <ScalarVariable name="lift_circulatory_aux" valueReference="208" causality="local" variability="continuous" initial="calculated"
+      description="y = d(Gamma_1)/dt - A1 g, the second state of the realization of Eq. 17 (modified model; 0 for petot and quasi_steady)">
+      <Real unit="m/s2" nominal="1000"/>
+    </ScalarVariable>
+    <!-- 65 -->
+    <ScalarVariable name="der(lift_circulatory_aux)" valueReference="209" causality="local" variability="continuous" initial="calculated"
+      description="dy/dt (0 for petot and quasi_steady)">
+      <Real unit="m/s3" derivative="64"/>
+    </ScalarVariable>
+    <!-- 66 -->
+    <ScalarVariable name="der(lift_stall_rate)" valueReference="210" causality="local" variability="continuous" initial="calculated"
+      description="d2(Gamma_2)/dt2, Eq. 3 / 18 (0 for quasi_steady)">
+      <Real unit="m/s3" derivative="56"/>
+    </ScalarVariable>
+    <!-- 67 -->
+    <ScalarVariable name="der(moment_stall_rate)" valueReference="211" causality="local" variability="continuous" initial="calculated"
+      description="d2(Gamma_m2)/dt2, Eq. 5 (0 for quasi_steady)">
+      <Real unit="m/s3" derivative="58"/>
+    </ScalarVariable>
+    <!-- 68 -->
+    <ScalarVariable name="der(drag_stall_rate)" valueReference="212" causality="local" variability="continuous" initial="calculated"
+      description="d2(Gamma_d2)/dt2, Eq. 7 (0 for quasi_steady)">
+      <Real unit="m/s3" derivative="60"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="9" dependencies="1 2 3 5 6 7 8"/>
-      <Unknown index="10" dependencies="1 2 3 5 6 7 8"/>
-      <Unknown index="11" dependencies="1 2 3 5 6 7 8"/>
-      <Unknown index="12" dependencies="1 2 3 5 6 7 8"/>
-      <Unknown index="13" dependencies="1 2 3 5 6 7 8"/>
-      <Unknown index="14" dependencies="1 2 3 5 6 7 8"/>
+      <Unknown index="9" dependencies="1 2 3 5 6 7 8 53 55"/>
+      <Unknown index="10" dependencies="1 2 3 5 6 7 8 57"/>
+      <Unknown index="11" dependencies="1 2 3 5 6 7 8 59"/>
+      <Unknown index="12" dependencies="1 2 3 5 6 7 8 53 55"/>
+      <Unknown index="13" dependencies="1 2 3 5 6 7 8 57"/>
+      <Unknown index="14" dependencies="1 2 3 5 6 7 8 59"/>
       <Unknown index="15" dependencies="1 5 7"/>
       <Unknown index="16" dependencies="7"/>
       <Unknown index="17" dependencies="1 5 7"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="54" dependencies="1 2 3 5 6 7 8 53 64"/>
+      <Unknown index="65" dependencies="1 2 3 5 6 7 8 53 64"/>
+      <Unknown index="56" dependencies="56"/>
+      <Unknown index="66" dependencies="1 2 5 6 7 8 55 56"/>
+      <Unknown index="58" dependencies="58"/>
+      <Unknown index="67" dependencies="1 2 5 6 7 8 57 58"/>
+      <Unknown index="60" dependencies="60"/>
+      <Unknown index="68" dependencies="1 2 5 6 7 8 59 60"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="9" dependencies="1 2 3 5 6 7 8"/>
       <Unknown index="10" dependencies="1 2 3 5 6 7 8"/>
@@ -415,6 +460,19 @@
       <Unknown index="15" dependencies="1 5 7"/>
       <Unknown index="16" dependencies="7"/>
       <Unknown index="17" dependencies="1 5 7"/>
+      <Unknown index="53" dependencies=""/>
+      <Unknown index="54" dependencies="1 2 3 5 6 7 8"/>
+      <Unknown index="55" dependencies=""/>
+      <Unknown index="56" dependencies=""/>
+      <Unknown index="57" dependencies=""/>
+      <Unknown index="58" dependencies=""/>
+      <Unknown index="59" dependencies=""/>
+      <Unknown index="60" dependencies=""/>
+      <Unknown index="64" dependencies=""/>
+      <Unknown index="65" dependencies="1 2 3 5 6 7 8"/>
+      <Unknown index="66" dependencies="1 2 5 6 7 8"/>
+      <Unknown index="67" dependencies="1 2 5 6 7 8"/>
+      <Unknown index="68" dependencies="1 2 5 6 7 8"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

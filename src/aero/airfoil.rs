@@ -229,6 +229,14 @@ impl StaticAirfoil {
         self.stall_deltas_with(alpha_deg, &StallMachTerms::at_mach(self.mach))
     }
 
+    /// The stall margin of the `stalled` flag, in degrees: max(α − θ_upper, θ_lower − α),
+    /// ≥ 0 exactly where [`StaticAirfoil::is_stalled`] is true (|α| − θd for the symmetric
+    /// data). Continuous in α and in the Mach number: the event indicator of Model Exchange.
+    #[inline]
+    pub fn stall_margin_deg(&self, alpha_deg: f64) -> f64 {
+        (alpha_deg - self.stall_angle_deg).max(self.stall_lower_deg - alpha_deg)
+    }
+
     /// true where Appendix I's stall deltas are non-zero: NACA 0012 data, |α| ≥ θd.
     #[inline]
     pub fn is_stalled_naca0012(&self, alpha_deg: f64) -> bool {
@@ -244,6 +252,17 @@ impl StaticAirfoil {
         if self.kind != AirfoilKind::Naca0012 || theta_deg.is_nan() || theta_deg < self.stall_angle_deg {
             return StallDeltas::default();
         }
+        self.stalled_branch_deltas(alpha_deg, t)
+    }
+
+    /// The stalled branch of Eqs. A2, A4, A6 at `alpha_deg`, without the test |α| ≥ θd
+    /// that selects it: [`StaticAirfoil::stall_deltas_with`] beyond θd, and its smooth
+    /// continuation a little below θd. Model Exchange evaluates it while the branch is
+    /// frozen at "stalled" between events (`docs/model-exchange.md`); all three deltas are
+    /// 0 at θd on both branches, so the continuation is continuous there.
+    #[inline]
+    pub fn stalled_branch_deltas(&self, alpha_deg: f64, t: &StallMachTerms) -> StallDeltas {
+        let theta_deg = alpha_deg.abs();
         let beyond_stall_deg = theta_deg - self.stall_angle_deg;
         // Eq. A2: ΔCz = (p0 − p1)(θ − θd) − c1 {exp[h1(θ − θd)] − 1}.
         let delta_lift = (self.lift_slope_per_deg - self.lift_post_stall_slope_per_deg) * beyond_stall_deg

@@ -15,7 +15,7 @@
 
 use super::airfoil::{StallDeltas, StallMachTerms, StaticAirfoil};
 use super::coefficients::{LoadCoefficients, MachFactors, StateCoefficients};
-use super::{AeroConfig, AirfoilKind};
+use super::{AeroConfig, AirfoilKind, StallBranch};
 use crate::aero::polar::Polar;
 use std::sync::Arc;
 
@@ -49,17 +49,36 @@ impl MachTerms {
     /// Appendix I's deltas (see [`StaticAirfoil::stall_deltas`]).
     #[inline(always)]
     pub fn stall_deltas(&mut self, cfg: &AeroConfig, alpha_deg: f64) -> StallDeltas {
+        self.stall_deltas_in(cfg, alpha_deg, StallBranch::Natural)
+    }
+
+    /// [`MachTerms::stall_deltas`] on a given branch of Appendix I's stall switch: the
+    /// branch of `alpha_deg` itself (`Natural`), or the one frozen at the last event of
+    /// Model Exchange. A table's deviations have no switch and ignore `branch`.
+    #[inline(always)]
+    pub fn stall_deltas_in(&mut self, cfg: &AeroConfig, alpha_deg: f64, branch: StallBranch) -> StallDeltas {
         match (cfg.airfoil, cfg.polar.as_deref()) {
             (AirfoilKind::Table, Some(polar)) => {
                 let d = polar.deviations(alpha_deg);
                 StallDeltas { lift: d.delta_cz, moment: d.delta_cm, drag: d.delta_cd }
             }
-            _ if self.airfoil.is_stalled_naca0012(alpha_deg) => {
+            _ => {
+                let stalled = match branch {
+                    StallBranch::Natural => self.airfoil.is_stalled_naca0012(alpha_deg),
+                    StallBranch::Frozen { stalled } => {
+                        stalled && self.airfoil.kind == AirfoilKind::Naca0012 && !alpha_deg.is_nan()
+                    }
+                };
+                if !stalled {
+                    return StallDeltas::default();
+                }
                 let mach = self.factors.mach;
                 let t = *self.stall.get_or_insert_with(|| StallMachTerms::at_mach(mach));
-                self.airfoil.stall_deltas_with(alpha_deg, &t)
+                match branch {
+                    StallBranch::Natural => self.airfoil.stall_deltas_with(alpha_deg, &t),
+                    StallBranch::Frozen { .. } => self.airfoil.stalled_branch_deltas(alpha_deg, &t),
+                }
             }
-            _ => StallDeltas::default(),
         }
     }
 

@@ -111,6 +111,21 @@ impl Default for LiftDeficiency {
     }
 }
 
+/// Which branch of Appendix I's stall switch (|α_eff| ≥ θd(M): the stall deltas ΔCz, ΔCm,
+/// ΔCd switch on) the ONERA equations are evaluated on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum StallBranch {
+    /// The branch of the angle at hand: Co-Simulation, and Model Exchange at events.
+    #[default]
+    Natural,
+    /// The branch frozen at the last event, whatever the angle: Model Exchange between
+    /// events, so that the right-hand side a variable-step solver sees does not switch
+    /// branches inside a step (the event indicator [`AeroConfig::stall_margin_deg`] stops
+    /// it at the switch). `stalled = false`: ΔC = 0; `true`: Eqs. A2, A4, A6 continued
+    /// smoothly below θd ([`airfoil::StaticAirfoil::stalled_branch_deltas`]).
+    Frozen { stalled: bool },
+}
+
 /// Everything fixed or tunable that the aerodynamics needs. SI units.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AeroConfig {
@@ -315,9 +330,24 @@ impl AeroConfig {
     /// `cache`: the same result, computed once per Mach number instead of per instant.
     #[inline(always)]
     pub fn at_motion_cached(&self, m: &Motion, cache: &mut mach_cache::MachCache) -> AeroInstant<'_> {
+        self.at_motion_cached_in(m, cache, StallBranch::Natural)
+    }
+
+    /// [`AeroConfig::at_motion_cached`] on a given branch of the stall switch: the same
+    /// functions, with the stall deltas of `branch` ([`StallBranch::Natural`] is
+    /// `at_motion_cached` itself). Model Exchange's derivatives and outputs are this.
+    #[inline(always)]
+    pub fn at_motion_cached_in(
+        &self,
+        m: &Motion,
+        cache: &mut mach_cache::MachCache,
+        branch: StallBranch,
+    ) -> AeroInstant<'_> {
         match self.model {
             ModelKind::QuasiSteady => AeroInstant { config: self, motion: *m, onera: None },
-            ModelKind::Petot | ModelKind::Modified => self.at_motion_with(m, cache.terms(self, self.mach(m))),
+            ModelKind::Petot | ModelKind::Modified => {
+                self.at_motion_with_in(m, cache.terms(self, self.mach(m)), branch)
+            }
         }
     }
 
@@ -325,7 +355,24 @@ impl AeroConfig {
     /// `self.mach(m)`.
     #[inline(always)]
     fn at_motion_with(&self, m: &Motion, terms: &mut mach_cache::MachTerms) -> AeroInstant<'_> {
-        AeroInstant { config: self, motion: *m, onera: Some(onera::OneraInstant::new(self, m, terms)) }
+        self.at_motion_with_in(m, terms, StallBranch::Natural)
+    }
+
+    #[inline(always)]
+    fn at_motion_with_in(&self, m: &Motion, terms: &mut mach_cache::MachTerms, branch: StallBranch) -> AeroInstant<'_> {
+        AeroInstant { config: self, motion: *m, onera: Some(onera::OneraInstant::new_in(self, m, terms, branch)) }
+    }
+
+    /// The margin to the static stall angles at motion `m`, in degrees of effective angle:
+    /// max(α_eff − θ_upper, θ_lower − α_eff) = |α_eff| − θd(M) for the NACA 0012
+    /// (Appendix I, below Eq. A2), ≥ 0 exactly where `stalled` is true and where the stall
+    /// deltas switch on. α_eff is the one the ONERA equations use
+    /// ([`onera::OneraKinematics::from_motion`]). Continuous in the motion (θd follows M):
+    /// Model Exchange's event indicator.
+    #[inline]
+    pub fn stall_margin_deg(&self, m: &Motion, cache: &mut mach_cache::MachCache) -> f64 {
+        let alpha_deg = onera::OneraKinematics::from_motion(self.semichord_m, m).alpha_eff_deg;
+        cache.terms(self, self.mach(m)).airfoil.stall_margin_deg(alpha_deg)
     }
 }
 

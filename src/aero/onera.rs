@@ -7,7 +7,7 @@
 
 use super::coefficients::{largest_root_modulus_squared, StallCoefficients};
 use super::mach_cache::MachTerms;
-use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion};
+use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion, StallBranch};
 
 /// Degrees per radian: the single SI → degree factor of the ONERA equations.
 pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
@@ -92,9 +92,15 @@ impl OneraInstant {
     /// [`super::mach_cache::MachCache`], or fresh).
     #[inline(always)]
     pub fn new(cfg: &AeroConfig, m: &Motion, terms: &mut MachTerms) -> Self {
+        Self::new_in(cfg, m, terms, StallBranch::Natural)
+    }
+
+    /// [`OneraInstant::new`] with the stall deltas taken on `branch` (see [`StallBranch`]).
+    #[inline(always)]
+    pub fn new_in(cfg: &AeroConfig, m: &Motion, terms: &mut MachTerms, branch: StallBranch) -> Self {
         let k = OneraKinematics::from_motion(cfg.semichord_m, m);
         let mach = terms.factors.mach;
-        let deltas = terms.stall_deltas(cfg, k.alpha_eff_deg);
+        let deltas = terms.stall_deltas_in(cfg, k.alpha_eff_deg, branch);
         let airfoil = &terms.airfoil;
         // Angles measured from zero lift (α0 = 0 except for cambered tables): the
         // circulatory lift responds to W0 − V α0 and its rate Ẇ0 − V̇ α0.

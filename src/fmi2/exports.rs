@@ -23,7 +23,7 @@ use super::logger::Logger;
 use super::types::fmi2Status::*;
 use super::types::*;
 use super::uri::resource_dir_from_uri;
-use crate::model::Environment;
+use crate::model::{Environment, Interface};
 use std::ffi::CStr;
 use std::os::raw::{c_char, c_int};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -118,6 +118,15 @@ unsafe fn c_str<'a>(p: fmi2String, what: &str) -> Result<&'a str, String> {
     unsafe { CStr::from_ptr(p) }.to_str().map_err(|_| format!("{what} is not valid UTF-8"))
 }
 
+/// An fmi2Boolean for a Rust bool.
+fn fmi2_bool(b: bool) -> fmi2Boolean {
+    if b {
+        FMI2_TRUE
+    } else {
+        FMI2_FALSE
+    }
+}
+
 /// # Safety
 /// `p` is NULL or points to one writable, unaliased `T` that outlives `'a`.
 unsafe fn out_ptr<'a, T>(p: *mut T, what: &str) -> Result<&'a mut T, String> {
@@ -177,12 +186,16 @@ pub unsafe extern "C" fn fmi2Instantiate(
             report("instanceName is NULL or empty; give the instance a name");
             return std::ptr::null_mut();
         }
-        if fmu_type != FMI2_CO_SIMULATION {
-            report(&format!(
-                "fmuType = {fmu_type}: this FMU supports Co-Simulation (fmi2CoSimulation = 1) only, not Model Exchange"
-            ));
-            return std::ptr::null_mut();
-        }
+        let interface = match fmu_type {
+            FMI2_CO_SIMULATION => Interface::CoSimulation,
+            FMI2_MODEL_EXCHANGE => Interface::ModelExchange,
+            _ => {
+                report(&format!(
+                    "fmuType = {fmu_type}: not an fmi2Type (fmi2ModelExchange = 0, fmi2CoSimulation = 1)"
+                ));
+                return std::ptr::null_mut();
+            }
+        };
         let guid = match c_str(fmu_guid, "fmuGUID") {
             Ok(g) => g,
             Err(e) => {
@@ -197,6 +210,13 @@ pub unsafe extern "C" fn fmi2Instantiate(
             ));
             return std::ptr::null_mut();
         };
+        if interface == Interface::ModelExchange && !model.description().model_exchange {
+            report(&format!(
+                "fmuType = fmi2ModelExchange: {} has no <ModelExchange> element; instantiate it for Co-Simulation",
+                model.description().model_identifier
+            ));
+            return std::ptr::null_mut();
+        }
         let logger = Logger::new(
             functions.logger,
             functions.component_environment,
@@ -216,7 +236,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 Err(e) => logger.warning(&format!("fmi2Instantiate: {e}")),
             }
         }
-        let instance = Box::new(Instance::new(model, logger, environment));
+        let instance = Box::new(Instance::new(model, logger, environment, interface));
         Box::into_raw(instance) as fmi2Component
     }));
     made.unwrap_or(std::ptr::null_mut())
@@ -625,5 +645,98 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, val
 pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, kind: c_int, _value: *mut fmi2String) -> fmi2Status {
     guarded(c, "fmi2GetStringStatus", mask::GET_STATUS, |_| {
         Err(format!("status kind {kind}: fmi2PendingStatus is only defined while a step is pending, which never happens"))
+    })
+}
+
+// ------------------------------------------------------------------ Model Exchange
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+    guarded(c, "fmi2EnterEventMode", mask::ENTER_EVENT_MODE, |inst| inst.enter_event_mode())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, event_info: *mut fmi2EventInfo) -> fmi2Status {
+    guarded(c, "fmi2NewDiscreteStates", mask::NEW_DISCRETE_STATES, |inst| {
+        let out = out_ptr(event_info, "fmi2EventInfo")?;
+        let (status, info) = inst.new_discrete_states()?;
+        *out = fmi2EventInfo {
+            new_discrete_states_needed: fmi2_bool(info.new_discrete_states_needed),
+            terminate_simulation: fmi2_bool(info.terminate_simulation),
+            nominals_of_continuous_states_changed: fmi2_bool(info.nominals_of_continuous_states_changed),
+            values_of_continuous_states_changed: fmi2_bool(info.values_of_continuous_states_changed),
+            next_event_time_defined: fmi2_bool(info.next_event_time.is_some()),
+            next_event_time: info.next_event_time.unwrap_or(0.0),
+        };
+        Ok(status)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+    guarded(c, "fmi2EnterContinuousTimeMode", mask::ENTER_CONTINUOUS_TIME_MODE, |inst| {
+        inst.enter_continuous_time_mode()
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+    c: fmi2Component,
+    _no_set_fmu_state_prior_to_current_point: fmi2Boolean,
+    enter_event_mode: *mut fmi2Boolean,
+    terminate_simulation: *mut fmi2Boolean,
+) -> fmi2Status {
+    guarded(c, "fmi2CompletedIntegratorStep", mask::COMPLETED_INTEGRATOR_STEP, |inst| {
+        let enter = out_ptr(enter_event_mode, "enterEventMode")?;
+        let terminate = out_ptr(terminate_simulation, "terminateSimulation")?;
+        let (status, e, t) = inst.completed_integrator_step()?;
+        *enter = fmi2_bool(e);
+        *terminate = fmi2_bool(t);
+        Ok(status)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+    guarded(c, "fmi2SetTime", mask::SET_TIME, |inst| inst.set_time(time))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const fmi2Real, nx: usize) -> fmi2Status {
+    guarded(c, "fmi2SetContinuousStates", mask::SET_CONTINUOUS_STATES, |inst| {
+        let x = slice(x, nx, "x")?;
+        inst.set_continuous_states(x)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, derivatives: *mut fmi2Real, nx: usize) -> fmi2Status {
+    guarded(c, "fmi2GetDerivatives", mask::GET_DERIVATIVES, |inst| {
+        let dx = slice_mut(derivatives, nx, "derivatives")?;
+        inst.get_derivatives(dx)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, event_indicators: *mut fmi2Real, ni: usize) -> fmi2Status {
+    guarded(c, "fmi2GetEventIndicators", mask::GET_EVENT_INDICATORS, |inst| {
+        let z = slice_mut(event_indicators, ni, "eventIndicators")?;
+        inst.get_event_indicators(z)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut fmi2Real, nx: usize) -> fmi2Status {
+    guarded(c, "fmi2GetContinuousStates", mask::GET_CONTINUOUS_STATES, |inst| {
+        let x = slice_mut(x, nx, "x")?;
+        inst.get_continuous_states(x)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x_nominal: *mut fmi2Real, nx: usize) -> fmi2Status {
+    guarded(c, "fmi2GetNominalsOfContinuousStates", mask::GET_NOMINALS, |inst| {
+        let x = slice_mut(x_nominal, nx, "x_nominal")?;
+        inst.get_nominals(x)
     })
 }

@@ -5,11 +5,13 @@
 
 use super::logger::{CallLog, Logger, LOG_ALL};
 use super::types::fmi2Status::{self, *};
-use crate::model::{Causality, Description, Environment, Model, ModelError, VarType, Variability, Variable};
+use crate::model::{Causality, Description, Environment, Interface, Model, ModelError, VarType, Variability, Variable};
 use crate::state_codec::{checksum, Reader, Writer};
 use std::ffi::CString;
 
-/// The states of the FMI 2.0 Co-Simulation state machine, as bits of a mask.
+/// The states of the FMI 2.0 state machines — Co-Simulation (section 4.2.4) and Model
+/// Exchange (section 3.2.3), sharing the first two and the last three — as bits of a mask.
+/// The codes are those of serialized FMU states: the Co-Simulation ones are unchanged.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
 pub enum MachineState {
@@ -21,6 +23,10 @@ pub enum MachineState {
     Terminated = 1 << 5,
     Error = 1 << 6,
     Fatal = 1 << 7,
+    /// Model Exchange: Event Mode.
+    EventMode = 1 << 8,
+    /// Model Exchange: Continuous-Time Mode.
+    ContinuousTimeMode = 1 << 9,
 }
 
 impl MachineState {
@@ -34,6 +40,8 @@ impl MachineState {
             Self::Terminated => "Terminated",
             Self::Error => "Error",
             Self::Fatal => "Fatal",
+            Self::EventMode => "EventMode",
+            Self::ContinuousTimeMode => "ContinuousTimeMode",
         }
     }
     fn code(self) -> u32 {
@@ -49,15 +57,41 @@ impl MachineState {
             Self::Terminated,
             Self::Error,
             Self::Fatal,
+            Self::EventMode,
+            Self::ContinuousTimeMode,
         ]
         .into_iter()
         .find(|s| s.code() == c)
     }
+
+    /// Whether an instance of `interface` can be in this state.
+    fn belongs_to(self, interface: Interface) -> bool {
+        use MachineState::*;
+        match self {
+            StepComplete | StepFailed | StepCanceled => interface == Interface::CoSimulation,
+            EventMode | ContinuousTimeMode => interface == Interface::ModelExchange,
+            _ => true,
+        }
+    }
 }
 
-/// The states each function may be called in (FMI 2.0, section 4.2.4, Co-Simulation).
+/// The bit of a mask that admits instances of `interface` (masks are state bits plus these).
+const fn interface_bit(interface: Interface) -> u32 {
+    match interface {
+        Interface::CoSimulation => mask::CO_SIMULATION,
+        Interface::ModelExchange => mask::MODEL_EXCHANGE,
+    }
+}
+
+/// The states each function may be called in (FMI 2.0: section 4.2.4, Co-Simulation;
+/// section 3.2.3, Model Exchange), and the interfaces it belongs to (the two high bits).
 pub mod mask {
     use super::MachineState::*;
+    /// The function is one of Co-Simulation's (common functions carry both bits).
+    pub const CO_SIMULATION: u32 = 1 << 30;
+    /// The function is one of Model Exchange's.
+    pub const MODEL_EXCHANGE: u32 = 1 << 31;
+    const BOTH: u32 = CO_SIMULATION | MODEL_EXCHANGE;
     const fn m(states: &[super::MachineState]) -> u32 {
         let mut bits = 0;
         let mut i = 0;
@@ -67,26 +101,63 @@ pub mod mask {
         }
         bits
     }
-    pub const ANY_BUT_FATAL: u32 =
-        m(&[Instantiated, InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const ANY_BUT_FATAL: u32 = BOTH
+        | m(&[
+            Instantiated,
+            InitializationMode,
+            StepComplete,
+            StepFailed,
+            StepCanceled,
+            Terminated,
+            Error,
+            EventMode,
+            ContinuousTimeMode,
+        ]);
     pub const SET_DEBUG_LOGGING: u32 = ANY_BUT_FATAL;
     pub const FREE_INSTANCE: u32 = ANY_BUT_FATAL | Fatal as u32;
-    pub const SETUP_EXPERIMENT: u32 = m(&[Instantiated]);
-    pub const ENTER_INITIALIZATION_MODE: u32 = m(&[Instantiated]);
-    pub const EXIT_INITIALIZATION_MODE: u32 = m(&[InitializationMode]);
-    pub const TERMINATE: u32 = m(&[StepComplete, StepFailed]);
+    pub const SETUP_EXPERIMENT: u32 = BOTH | m(&[Instantiated]);
+    pub const ENTER_INITIALIZATION_MODE: u32 = BOTH | m(&[Instantiated]);
+    pub const EXIT_INITIALIZATION_MODE: u32 = BOTH | m(&[InitializationMode]);
+    pub const TERMINATE: u32 = BOTH | m(&[StepComplete, StepFailed, EventMode, ContinuousTimeMode]);
     pub const RESET: u32 = ANY_BUT_FATAL;
-    pub const GET: u32 = m(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error]);
-    pub const SET: u32 = m(&[Instantiated, InitializationMode, StepComplete]);
+    pub const GET: u32 = BOTH
+        | m(&[InitializationMode, StepComplete, StepFailed, StepCanceled, Terminated, Error, EventMode, ContinuousTimeMode]);
+    /// Which variables may be set in which of these states is checked per variable.
+    pub const SET: u32 = BOTH | m(&[Instantiated, InitializationMode, StepComplete, EventMode, ContinuousTimeMode]);
     pub const FMU_STATE: u32 = ANY_BUT_FATAL;
     pub const DIRECTIONAL_DERIVATIVE: u32 = GET;
-    pub const SET_REAL_INPUT_DERIVATIVES: u32 = m(&[Instantiated, InitializationMode, StepComplete]);
-    pub const GET_REAL_OUTPUT_DERIVATIVES: u32 = m(&[StepComplete, StepFailed, StepCanceled, Terminated, Error]);
-    pub const DO_STEP: u32 = m(&[StepComplete]);
+    pub const SET_REAL_INPUT_DERIVATIVES: u32 = CO_SIMULATION | m(&[Instantiated, InitializationMode, StepComplete]);
+    pub const GET_REAL_OUTPUT_DERIVATIVES: u32 =
+        CO_SIMULATION | m(&[StepComplete, StepFailed, StepCanceled, Terminated, Error]);
+    pub const DO_STEP: u32 = CO_SIMULATION | m(&[StepComplete]);
     /// fmi2CancelStep is only legal while a step is pending, which never happens here.
-    pub const CANCEL_STEP: u32 = 0;
+    pub const CANCEL_STEP: u32 = CO_SIMULATION;
     /// stepComplete, stepInProgress, stepFailed, terminated: not stepCanceled (FMI 2.0, 4.2.4).
-    pub const GET_STATUS: u32 = m(&[StepComplete, StepFailed, Terminated]);
+    pub const GET_STATUS: u32 = CO_SIMULATION | m(&[StepComplete, StepFailed, Terminated]);
+    // Model Exchange, FMI 2.0 section 3.2.3.
+    pub const ENTER_EVENT_MODE: u32 = MODEL_EXCHANGE | m(&[EventMode, ContinuousTimeMode]);
+    pub const NEW_DISCRETE_STATES: u32 = MODEL_EXCHANGE | m(&[EventMode]);
+    pub const ENTER_CONTINUOUS_TIME_MODE: u32 = MODEL_EXCHANGE | m(&[EventMode]);
+    pub const COMPLETED_INTEGRATOR_STEP: u32 = MODEL_EXCHANGE | m(&[ContinuousTimeMode]);
+    pub const SET_TIME: u32 = MODEL_EXCHANGE | m(&[EventMode, ContinuousTimeMode]);
+    pub const SET_CONTINUOUS_STATES: u32 = MODEL_EXCHANGE | m(&[ContinuousTimeMode]);
+    pub const GET_EVENT_INDICATORS: u32 =
+        MODEL_EXCHANGE | m(&[InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error]);
+    pub const GET_CONTINUOUS_STATES: u32 = GET_EVENT_INDICATORS;
+    pub const GET_DERIVATIVES: u32 = MODEL_EXCHANGE | m(&[EventMode, ContinuousTimeMode, Terminated, Error]);
+    pub const GET_NOMINALS: u32 =
+        MODEL_EXCHANGE | m(&[Instantiated, EventMode, ContinuousTimeMode, Terminated, Error]);
+}
+
+/// fmi2EventInfo, as fmi2NewDiscreteStates returns it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: bool,
+    pub terminate_simulation: bool,
+    pub nominals_of_continuous_states_changed: bool,
+    pub values_of_continuous_states_changed: bool,
+    /// Never: the model has no time events.
+    pub next_event_time: Option<f64>,
 }
 
 /// Relative tolerance on `currentCommunicationPoint` against the instance's time.
@@ -105,6 +176,8 @@ pub struct SavedState {
 pub struct Instance {
     pub logger: Logger,
     pub state: MachineState,
+    /// The interface the host instantiated (fmuType).
+    interface: Interface,
     model: Box<dyn Model>,
     /// `model.description()`, kept: it is asked for on every value accessed.
     description: &'static Description,
@@ -121,10 +194,15 @@ pub struct Instance {
 type Outcome = Result<fmi2Status, String>;
 
 impl Instance {
-    pub fn new(model: Box<dyn Model>, logger: Logger, environment: Environment) -> Self {
+    /// A new instance; for Model Exchange the model is told so here, once.
+    pub fn new(mut model: Box<dyn Model>, logger: Logger, environment: Environment, interface: Interface) -> Self {
+        if interface == Interface::ModelExchange {
+            model.set_model_exchange();
+        }
         Self {
             logger,
             state: MachineState::Instantiated,
+            interface,
             description: model.description(),
             model,
             environment,
@@ -137,15 +215,36 @@ impl Instance {
     }
 
     /// Checks the state mask; on an illegal call logs which function in which state.
+    #[inline]
     pub fn allowed(&self, function: &str, mask: u32) -> bool {
-        if self.state.code() & mask != 0 {
+        if self.state.code() & mask != 0 && interface_bit(self.interface) & mask != 0 {
             return true;
         }
-        self.logger.error(&format!(
-            "{function}: illegal call sequence: not allowed in state {} (FMI 2.0 Co-Simulation state machine)",
-            self.state.name()
-        ));
+        self.refuse_call(function, mask);
         false
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refuse_call(&self, function: &str, mask: u32) {
+        let (this, other) = match self.interface {
+            Interface::CoSimulation => ("Co-Simulation", "Model Exchange"),
+            Interface::ModelExchange => ("Model Exchange", "Co-Simulation"),
+        };
+        if interface_bit(self.interface) & mask == 0 {
+            self.logger.error(&format!(
+                "{function}: illegal call: a function of FMI 2.0 {other} only; this instance was instantiated for {this}"
+            ));
+        } else {
+            self.logger.error(&format!(
+                "{function}: illegal call sequence: not allowed in state {} (FMI 2.0 {this} state machine)",
+                self.state.name()
+            ));
+        }
+    }
+
+    pub fn interface(&self) -> Interface {
+        self.interface
     }
 
     /// Maps an outcome to the status returned to the host; errors are logged here, once.
@@ -201,15 +300,23 @@ impl Instance {
         }
     }
 
-    /// Whether variable `v` may be set now (FMI 2.0 section 2.2.7, Co-Simulation).
+    /// Whether variable `v` may be set now (FMI 2.0 section 2.2.7; Model Exchange: in
+    /// Continuous-Time Mode only continuous Real inputs, in Event Mode inputs and tunable
+    /// parameters).
     #[inline]
     fn settable(&self, v: &Variable) -> Result<(), String> {
         use MachineState::*;
         let ok = match v.causality {
-            Causality::Input => matches!(self.state, Instantiated | InitializationMode | StepComplete),
+            Causality::Input => match self.state {
+                Instantiated | InitializationMode | StepComplete | EventMode => true,
+                ContinuousTimeMode => v.var_type == VarType::Real && v.variability == Variability::Continuous,
+                _ => false,
+            },
             Causality::Parameter => match v.variability {
                 Variability::Fixed => matches!(self.state, Instantiated | InitializationMode),
-                Variability::Tunable => matches!(self.state, Instantiated | InitializationMode | StepComplete),
+                Variability::Tunable => {
+                    matches!(self.state, Instantiated | InitializationMode | StepComplete | EventMode)
+                }
                 _ => false,
             },
             _ => false,
@@ -408,8 +515,98 @@ impl Instance {
         self.model.exit_initialization(&mut log).map_err(|e| e.0)?;
         let warned = log.warned;
         self.time = self.start_time;
-        self.state = MachineState::StepComplete;
+        self.state = match self.interface {
+            Interface::CoSimulation => MachineState::StepComplete,
+            // FMI 2.0 section 3.2.3: initialization ends in Event Mode.
+            Interface::ModelExchange => MachineState::EventMode,
+        };
         Ok(if warned { fmi2Warning } else { fmi2OK })
+    }
+
+    // ---------------------------------------------------------------- Model Exchange
+
+    pub fn enter_event_mode(&mut self) -> Outcome {
+        self.state = MachineState::EventMode;
+        Ok(fmi2OK)
+    }
+
+    /// fmi2NewDiscreteStates: the model's modes are updated from the present time, inputs
+    /// and states. They depend on nothing that the update changes, so one call converges.
+    pub fn new_discrete_states(&mut self) -> Result<(fmi2Status, EventInfo), String> {
+        let mut log = CallLog { logger: &self.logger, warned: false };
+        self.model.update_discrete_states(&mut log).map_err(|e| format!("at t = {} s: {e}", self.time))?;
+        let warned = log.warned;
+        Ok((if warned { fmi2Warning } else { fmi2OK }, EventInfo::default()))
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) -> Outcome {
+        self.state = MachineState::ContinuousTimeMode;
+        Ok(fmi2OK)
+    }
+
+    /// fmi2CompletedIntegratorStep: nothing to do (no step events, no termination):
+    /// returns (enterEventMode, terminateSimulation) = (false, false).
+    pub fn completed_integrator_step(&mut self) -> Result<(fmi2Status, bool, bool), String> {
+        Ok((fmi2OK, false, false))
+    }
+
+    pub fn set_time(&mut self, t: f64) -> Outcome {
+        if !t.is_finite() {
+            return Err(format!("time = {t}: not a finite number"));
+        }
+        self.time = t;
+        self.model.set_time(t);
+        Ok(fmi2OK)
+    }
+
+    /// The length a state array must have.
+    fn check_states_len(&self, what: &str, n: usize) -> Result<(), String> {
+        let nx = self.description.states.len();
+        if n != nx {
+            return Err(format!("{what}: nx = {n}, but the model description declares {nx} continuous states"));
+        }
+        Ok(())
+    }
+
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Outcome {
+        self.check_states_len("x", x.len())?;
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            let name = self.variables()[self.description.states[k]].name;
+            return Err(format!("x[{k}] ({name}) = {}: not a finite number; the states are unchanged", x[k]));
+        }
+        self.model.set_continuous_states(x);
+        Ok(fmi2OK)
+    }
+
+    pub fn get_continuous_states(&mut self, x: &mut [f64]) -> Outcome {
+        self.check_states_len("x", x.len())?;
+        self.model.continuous_states(x);
+        Ok(fmi2OK)
+    }
+
+    pub fn get_nominals(&mut self, x: &mut [f64]) -> Outcome {
+        self.check_states_len("x_nominal", x.len())?;
+        self.model.nominals(x);
+        Ok(fmi2OK)
+    }
+
+    pub fn get_derivatives(&mut self, dx: &mut [f64]) -> Outcome {
+        self.check_states_len("derivatives", dx.len())?;
+        self.model.derivatives(dx).map_err(|e| format!("at t = {} s: {e}", self.time))?;
+        if let Some(k) = dx.iter().position(|v| !v.is_finite()) {
+            let name = self.variables()[self.description.derivatives[k]].name;
+            return Err(format!("{name} = {} at t = {} s: the model produced a non-finite derivative", dx[k], self.time));
+        }
+        Ok(fmi2OK)
+    }
+
+    pub fn get_event_indicators(&mut self, z: &mut [f64]) -> Outcome {
+        let ni = self.description.number_of_event_indicators;
+        if z.len() != ni {
+            return Err(format!("ni = {}, but the model description declares {ni} event indicators", z.len()));
+        }
+        self.model.event_indicators(z).map_err(|e| format!("at t = {} s: {e}", self.time))?;
+        Ok(fmi2OK)
     }
 
     pub fn terminate(&mut self) -> Outcome {
@@ -471,9 +668,10 @@ impl Instance {
         w.u64(0); // payload length, patched below
         let payload_start = w.bytes.len();
         // A state saved after an error restores to the last state that was good.
-        let machine = match self.state {
-            MachineState::Error => MachineState::StepComplete,
-            s => s,
+        let machine = match (self.state, self.interface) {
+            (MachineState::Error, Interface::CoSimulation) => MachineState::StepComplete,
+            (MachineState::Error, Interface::ModelExchange) => MachineState::EventMode,
+            (s, _) => s,
         };
         w.u32(machine.code());
         w.f64(self.start_time);
@@ -536,6 +734,13 @@ impl Instance {
         let machine = MachineState::from_code(r.u32().map_err(fail)?)
             .filter(|s| !matches!(s, MachineState::Error | MachineState::Fatal))
             .ok_or_else(|| corrupt("unknown machine state".into()))?;
+        if !machine.belongs_to(self.interface) {
+            return Err(format!(
+                "the FMU state was saved in state {} by an instance of the other interface; this instance is {:?}",
+                machine.name(),
+                self.interface
+            ));
+        }
         let start_time = r.f64().map_err(fail)?;
         let has_stop = r.bool().map_err(fail)?;
         let stop = r.f64().map_err(fail)?;

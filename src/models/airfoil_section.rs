@@ -28,6 +28,8 @@ pub struct AirfoilSection {
     substeps_last_step: i32,
     /// The propagation of the last step (derived from the parameters; not part of the FMU state).
     cache: Option<Propagator>,
+    /// Created for Model Exchange: the accelerations reported are the derivatives.
+    model_exchange: bool,
 }
 
 impl Default for AirfoilSection {
@@ -108,7 +110,22 @@ impl AirfoilSection {
             x: start,
             substeps_last_step: 0,
             cache: None,
+            model_exchange: false,
         }
+    }
+
+    /// A new instance for the same interface as this one.
+    fn fresh(&self) -> Self {
+        let mut m = Self::new();
+        m.model_exchange = self.model_exchange;
+        m
+    }
+
+    /// dx/dt = A x + B [L, M]ᵀ now ([`SectionParameters::state_space`], the matrices whose
+    /// exact propagation the Co-Simulation step takes): Model Exchange's derivatives.
+    pub fn state_derivatives(&self) -> SectionState {
+        let (a, b) = self.params.state_space();
+        a * self.x + b * self.loads
     }
 
     pub fn parameters(&self) -> &SectionParameters {
@@ -190,6 +207,10 @@ impl Model for AirfoilSection {
             idx::PLUNGE_VELOCITY => self.x[state::PLUNGE_VELOCITY],
             idx::TWIST => self.x[state::TWIST],
             idx::TWIST_RATE => self.x[state::TWIST_RATE],
+            // In Model Exchange the accelerations are the derivatives of the rates (the
+            // same A x + B u as fmi2GetDerivatives); in Co-Simulation, Eq. 24 solved directly.
+            idx::PLUNGE_ACCELERATION if self.model_exchange => self.state_derivatives()[state::PLUNGE_VELOCITY],
+            idx::TWIST_ACCELERATION if self.model_exchange => self.state_derivatives()[state::TWIST_RATE],
             idx::PLUNGE_ACCELERATION => self.accelerations()[0],
             idx::TWIST_ACCELERATION => self.accelerations()[1],
             idx::STATIC_UNBALANCE => self.params.static_unbalance_kgm(),
@@ -298,7 +319,7 @@ impl Model for AirfoilSection {
     }
 
     fn reset(&mut self) {
-        *self = Self::new();
+        *self = self.fresh();
     }
 
     fn save(&self, w: &mut Writer) {
@@ -306,7 +327,25 @@ impl Model for AirfoilSection {
     }
 
     fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
-        restore_fields(self, Self::new(), r)
+        let fresh = self.fresh();
+        restore_fields(self, fresh, r)
+    }
+
+    fn set_model_exchange(&mut self) {
+        self.model_exchange = true;
+    }
+
+    fn continuous_states(&self, x: &mut [f64]) {
+        x.copy_from_slice(self.x.as_slice());
+    }
+
+    fn set_continuous_states(&mut self, x: &[f64]) {
+        self.x.copy_from_slice(x);
+    }
+
+    fn derivatives(&mut self, dx: &mut [f64]) -> ModelResult<()> {
+        dx.copy_from_slice(self.state_derivatives().as_slice());
+        Ok(())
     }
 }
 

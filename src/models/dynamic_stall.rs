@@ -3,7 +3,7 @@
 //! fastest aerodynamic eigenvalue), the outputs, and its FMU state. Safe Rust.
 
 use crate::aero::mach_cache::MachCache;
-use crate::aero::{AeroConfig, AeroInstant, AeroState, AirfoilKind, Loads, ModelKind, Motion, N_STATES};
+use crate::aero::{AeroConfig, AeroInstant, AeroState, AirfoilKind, Loads, ModelKind, Motion, StallBranch, N_STATES};
 use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
 use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
@@ -81,8 +81,15 @@ pub struct DynamicStall {
     warned_outside_data: bool,
     /// Memo of the Mach-only terms (not state: never changes a result).
     mach_cache: MachCache,
-    /// The current communication point (the time of the current input sample).
+    /// The current communication point (the time of the current input sample; in Model
+    /// Exchange, the time set last).
     time_now: f64,
+    /// Created for Model Exchange (inputs are the motion at the current time; rates must
+    /// be inputs; the stall branch is frozen between events).
+    model_exchange: bool,
+    /// Model Exchange: the discrete state `stalled`, the branch of the stall switch frozen
+    /// at the last event (fmi2NewDiscreteStates); the derivatives and outputs use it.
+    frozen_stalled: bool,
 }
 
 impl Default for DynamicStall {
@@ -238,7 +245,44 @@ impl DynamicStall {
             warned_outside_data: false,
             mach_cache: MachCache::new(),
             time_now: 0.0,
+            model_exchange: false,
+            frozen_stalled: false,
         }
+    }
+
+    /// A new instance for the same interface (Model Exchange or Co-Simulation) as this one.
+    fn fresh(&self) -> Self {
+        let mut m = Self::new();
+        m.model_exchange = self.model_exchange;
+        m
+    }
+
+    /// The branch of the stall switch the equations are evaluated on: the angle's own in
+    /// Co-Simulation, the one of the last event in Model Exchange.
+    fn branch(&self) -> StallBranch {
+        if self.model_exchange {
+            StallBranch::Frozen { stalled: self.frozen_stalled }
+        } else {
+            StallBranch::Natural
+        }
+    }
+
+    /// dx/dt of the aerodynamic states now: [`AeroInstant::derivatives`] at the current
+    /// motion and states — the function the Co-Simulation step's RK4 integrates — on
+    /// [`Self::branch`]. Model Exchange's fmi2GetDerivatives.
+    pub fn current_derivatives(&mut self) -> ModelResult<AeroState> {
+        let m = self.motion_now();
+        self.config.check_motion(&m)?;
+        let branch = self.branch();
+        let cache = &mut self.mach_cache;
+        Ok(self.config.at_motion_cached_in(&m, cache, branch).derivatives(&self.states))
+    }
+
+    /// The event indicator now: |α_eff| − θd(M) in degrees ([`AeroConfig::stall_margin_deg`]).
+    pub fn current_stall_margin_deg(&mut self) -> ModelResult<f64> {
+        let m = self.motion_now();
+        self.config.check_motion(&m)?;
+        Ok(self.config.stall_margin_deg(&m, &mut self.mach_cache))
     }
 
     /// The aerodynamic configuration in use (for direct use of the safe API and tests).
@@ -309,6 +353,10 @@ impl DynamicStall {
     }
 
     fn motion_now(&self) -> Motion {
+        if self.model_exchange {
+            // The inputs are the motion at the current time (rates = inputs).
+            return self.inputs;
+        }
         match self.current {
             CurrentMotion::EndOfStep(m) => m,
             CurrentMotion::FromInputs => self.step_motion(self.now()).at(0.0),
@@ -322,8 +370,13 @@ impl DynamicStall {
         }
         let m = self.motion_now();
         self.config.check_motion(&m)?;
+        let branch = self.branch();
         let cache = &mut self.mach_cache;
-        let l = self.config.at_motion_cached(&m, cache).loads_cached(&self.states, cache);
+        let mut l = self.config.at_motion_cached_in(&m, cache, branch).loads_cached(&self.states, cache);
+        if self.model_exchange {
+            // A discrete state of Model Exchange: changes at events only.
+            l.stalled = self.frozen_stalled;
+        }
         self.loads = Some(l);
         Ok(l)
     }
@@ -659,6 +712,10 @@ impl StateFields for DynamicStall {
                 self.config.polar = Some(Arc::new(self.params.apply_lift_line(polar)));
             }
         }
+        // Model Exchange only (absent from a Co-Simulation state, whose bytes are unchanged).
+        if self.model_exchange {
+            v.bool(&mut self.frozen_stalled)?;
+        }
         if v.reading() {
             self.loads = None;
         }
@@ -680,8 +737,19 @@ impl Model for DynamicStall {
         }
         let state = |k: usize| self.states[k];
         use crate::aero::state as s;
+        let second_derivative = match i {
+            idx::DER_LIFT_CIRCULATORY_AUX => Some(s::LIFT_CIRCULATORY_AUX),
+            idx::DER_LIFT_STALL_RATE => Some(s::LIFT_STALL_RATE),
+            idx::DER_MOMENT_STALL_RATE => Some(s::MOMENT_STALL_RATE),
+            idx::DER_DRAG_STALL_RATE => Some(s::DRAG_STALL_RATE),
+            _ => None,
+        };
+        if let Some(k) = second_derivative {
+            return Ok(self.current_derivatives()?[k]);
+        }
         Ok(match i {
             idx::LIFT_CIRCULATORY_STATE => state(s::LIFT_CIRCULATORY),
+            idx::LIFT_CIRCULATORY_AUX => state(s::LIFT_CIRCULATORY_AUX),
             idx::LIFT_STALL_STATE => state(s::LIFT_STALL),
             idx::LIFT_STALL_RATE => state(s::LIFT_STALL_RATE),
             idx::MOMENT_STALL_STATE => state(s::MOMENT_STALL),
@@ -708,8 +776,15 @@ impl Model for DynamicStall {
 
     fn check_real(&self, i: usize, value: f64) -> ModelResult<()> {
         // Inputs are checked where the step uses them (check_motion); only a parameter
-        // is tried, on a copy of the configuration.
-        if input(&mut Motion::default(), i).is_some() {
+        // is tried, on a copy of the configuration. In Model Exchange there is no step: an
+        // input is checked where it is set, with the other inputs as they are, so that the
+        // instance always holds a motion its derivatives can be evaluated at.
+        let mut trial = self.inputs;
+        if let Some(slot) = input(&mut trial, i) {
+            if self.model_exchange {
+                *slot = value;
+                self.config.check_motion(&trial)?;
+            }
             return Ok(());
         }
         let mut config = self.config.clone();
@@ -839,7 +914,19 @@ impl Model for DynamicStall {
         Ok(())
     }
 
-    fn exit_initialization(&mut self, _log: &mut dyn Log) -> ModelResult<()> {
+    fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()> {
+        if self.model_exchange {
+            if self.rates == RatesMode::Differentiate {
+                return Err(ModelError(
+                    "rates = differentiate (2): Model Exchange has no communication steps to difference the \
+                     pitch, plunge and velocity samples over; set rates = inputs (1) and give pitch_rate, \
+                     pitch_acceleration, plunge_velocity, plunge_acceleration and velocity_rate as inputs"
+                        .into(),
+                ));
+            }
+            // The initial value of the discrete state `stalled`.
+            self.update_discrete_states(log)?;
+        }
         Ok(())
     }
 
@@ -859,7 +946,7 @@ impl Model for DynamicStall {
     }
 
     fn reset(&mut self) {
-        *self = Self::new();
+        *self = self.fresh();
     }
 
     fn save(&self, w: &mut Writer) {
@@ -867,7 +954,57 @@ impl Model for DynamicStall {
     }
 
     fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
-        restore_fields(self, Self::new(), r)
+        let fresh = self.fresh();
+        restore_fields(self, fresh, r)
+    }
+
+    fn set_model_exchange(&mut self) {
+        self.model_exchange = true;
+    }
+
+    fn continuous_states(&self, x: &mut [f64]) {
+        x.copy_from_slice(self.states.as_slice());
+    }
+
+    fn set_continuous_states(&mut self, x: &[f64]) {
+        self.states.copy_from_slice(x);
+        self.loads = None;
+    }
+
+    fn set_time(&mut self, t: f64) {
+        self.time_now = t;
+    }
+
+    fn derivatives(&mut self, dx: &mut [f64]) -> ModelResult<()> {
+        dx.copy_from_slice(self.current_derivatives()?.as_slice());
+        Ok(())
+    }
+
+    fn event_indicators(&mut self, z: &mut [f64]) -> ModelResult<()> {
+        if let Some(z0) = z.first_mut() {
+            *z0 = self.current_stall_margin_deg()?;
+        }
+        Ok(())
+    }
+
+    fn update_discrete_states(&mut self, log: &mut dyn Log) -> ModelResult<bool> {
+        let margin = self.current_stall_margin_deg()?;
+        let stalled = margin >= 0.0;
+        let changed = stalled != self.frozen_stalled;
+        if changed {
+            log.log(
+                Severity::Info,
+                &format!(
+                    "t = {} s: stalled = {stalled} (|alpha_eff| - theta_d = {margin:.3e} deg): the stall equations \
+                     switch {}",
+                    self.time_now,
+                    if stalled { "on" } else { "off" }
+                ),
+            );
+            self.frozen_stalled = stalled;
+            self.loads = None;
+        }
+        Ok(changed)
     }
 }
 

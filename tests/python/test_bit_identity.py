@@ -238,7 +238,11 @@ def test_fmu_state_format_is_unchanged_and_resumes_bit_for_bit(tmp_path):
     now = compute_states(tmp_path, {k: v["state"] for k, v in reference.items()})
     for key in RESUME_CASES:
         assert now[key]["state"] == reference[key]["state"], f"{key}: the serialized state changed"
-        assert now[key]["resumed"] == reference[key]["resumed"], f"{key}: the resumed run changed"
+        # Every variable the reference has continues bit for bit (variables added since, such
+        # as Model Exchange's der(...) and lift_circulatory_aux, have no reference).
+        resumed = now[key]["resumed"]
+        changed = [n for n, ref in reference[key]["resumed"].items() if resumed.get(n) != ref]
+        assert not changed, f"{key}: the resumed run changed in {changed}"
 
 
 def test_packaged_fmus_are_bit_identical_to_the_reference(tmp_path):
