@@ -1,0 +1,187 @@
+"""A small Model Exchange host for the tests: fmpy's FMU2Model and its CVODE wrapper, with the
+inputs set *exactly* (from a function of time) before every right-hand side and event
+indicator evaluation, and the FMI 2.0 event iteration at every state event. Uses only fmpy
+and numpy; no project code.
+
+fmpy's own simulate_fmu(fmi_type="ModelExchange") interpolates inputs from a table, and sets
+them only before event-indicator evaluations; for a comparison at 1e-4 the inputs must be the
+exact motion, hence this loop.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import pathlib
+import shutil
+import tempfile
+
+import numpy as np
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.sundials import CVodeSolver
+from fmpy.sundials.libraries import sundials_cvode
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+FMU_DIR = REPO / "target" / "fmu"
+DEG = math.pi / 180.0
+
+
+def set_values(fmu, md, values: dict):
+    by_name = {v.name: v for v in md.modelVariables}
+    for name, value in values.items():
+        v = by_name[name]
+        if v.type == "Real":
+            fmu.setReal([v.valueReference], [float(value)])
+        elif v.type in ("Integer", "Enumeration"):
+            fmu.setInteger([v.valueReference], [int(value)])
+        elif v.type == "Boolean":
+            fmu.setBoolean([v.valueReference], [bool(value)])
+        else:
+            fmu.setString([v.valueReference], [str(value)])
+
+
+class ExactInputs:
+    """fmpy's Input protocol (apply, nextEvent), from a function t -> {name: value}."""
+
+    def __init__(self, fmu, md, inputs_at):
+        self.fmu, self.inputs_at = fmu, inputs_at
+        by_name = {v.name: v for v in md.modelVariables}
+        self.names = list(inputs_at(0.0))
+        self.vrs = [by_name[n].valueReference for n in self.names]
+
+    def apply(self, time, continuous=True, discrete=True, after_event=False):
+        values = self.inputs_at(time)
+        self.fmu.setReal(self.vrs, [float(values[n]) for n in self.names])
+
+    def nextEvent(self, time):
+        return math.inf
+
+
+class ExactInputCVode(CVodeSolver):
+    """fmpy's CVODE wrapper with the inputs set at every right-hand side evaluation too."""
+
+    def f(self, t, y, ydot, user_data):
+        self.input.apply(t)
+        return super().f(t, y, ydot, user_data)
+
+    def stats(self) -> dict:
+        out = {}
+        for key, fn in (("steps", "CVodeGetNumSteps"), ("rhs_evaluations", "CVodeGetNumRhsEvals"),
+                        ("error_test_failures", "CVodeGetNumErrTestFails"),
+                        ("root_evaluations", "CVodeGetNumGEvals")):
+            n = ctypes.c_long(0)
+            getattr(sundials_cvode, fn)(ctypes.c_void_p(self.cvode_mem), ctypes.byref(n))
+            out[key] = n.value
+        return out
+
+
+def _event_iteration(fmu):
+    while True:
+        needed, terminate, *_ = fmu.newDiscreteStates()
+        assert not terminate
+        if not needed:
+            return
+
+
+def run_model_exchange(fmu_path, params: dict, inputs_at, times, outputs, rtol=1e-9, max_step=None):
+    """Integrates the FMU in Model Exchange with CVODE (BDF) from t = 0, inputs exact; returns
+    ({output: array at `times`}, {CVODE statistics, state events, restarts})."""
+    md = read_model_description(str(fmu_path))
+    tmp = tempfile.mkdtemp(prefix="me_")
+    try:
+        unzip = extract(str(fmu_path), tmp)
+        fmu = FMU2Model(guid=md.guid, unzipDirectory=unzip,
+                        modelIdentifier=md.modelExchange.modelIdentifier, instanceName="me")
+        fmu.instantiate()
+        set_values(fmu, md, params)
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        inputs = ExactInputs(fmu, md, inputs_at)
+        inputs.apply(0.0)
+        fmu.exitInitializationMode()
+        _event_iteration(fmu)
+        fmu.enterContinuousTimeMode()
+        span = float(times[-1]) if len(times) else 1.0
+        solver = ExactInputCVode(
+            nx=md.numberOfContinuousStates, nz=md.numberOfEventIndicators,
+            get_x=fmu.getContinuousStates, set_x=fmu.setContinuousStates,
+            get_dx=fmu.getDerivatives, get_z=fmu.getEventIndicators,
+            get_nominals=fmu.getNominalsOfContinuousStates, set_time=fmu.setTime,
+            input=inputs, startTime=0.0, maxStep=max_step or span / 50.0,
+            relativeTolerance=rtol, maxNumSteps=100000)
+        by_name = {v.name: v for v in md.modelVariables}
+        reals = [by_name[n].valueReference for n in outputs if by_name[n].type == "Real"]
+        rows, t, events, totals = [], 0.0, 0, {}
+        for t_out in times:
+            while t < t_out and not math.isclose(t, t_out, rel_tol=0, abs_tol=1e-12):
+                state_event, _, t = solver.step(t, float(t_out))
+                fmu.setTime(t)
+                inputs.apply(t)
+                if state_event:
+                    events += 1
+                    fmu.enterEventMode()
+                    _event_iteration(fmu)
+                    fmu.enterContinuousTimeMode()
+                    # CVodeReInit zeroes CVODE's counters: keep the ones so far.
+                    for key, n in solver.stats().items():
+                        totals[key] = totals.get(key, 0) + n
+                    solver.reset(t)
+            fmu.setTime(float(t_out))
+            inputs.apply(float(t_out))
+            rows.append(list(fmu.getReal(reals)))
+        stats = {key: totals.get(key, 0) + n for key, n in solver.stats().items()}
+        stats["state_events"] = events
+        fmu.terminate()
+        fmu.freeInstance()
+        del solver
+        data = np.array(rows)
+        return {n: data[:, j] for j, n in enumerate(n for n in outputs if by_name[n].type == "Real")}, stats
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def run_co_simulation(fmu_path, params: dict, inputs_at, step, n_steps, outputs):
+    """Steps the FMU in Co-Simulation; the outputs at every communication point are read after
+    the exact inputs of that instant are set (as tests/python/test_bit_identity.py does)."""
+    md = read_model_description(str(fmu_path))
+    tmp = tempfile.mkdtemp(prefix="cs_")
+    try:
+        unzip = extract(str(fmu_path), tmp)
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="cs")
+        fmu.instantiate()
+        set_values(fmu, md, params)
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        set_values(fmu, md, inputs_at(0.0))
+        fmu.exitInitializationMode()
+        by_name = {v.name: v for v in md.modelVariables}
+        reals = [by_name[n].valueReference for n in outputs]
+        rows = []
+        for i in range(n_steps + 1):
+            t = i * step
+            set_values(fmu, md, inputs_at(t))
+            rows.append(list(fmu.getReal(reals)))
+            if i < n_steps:
+                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+        fmu.terminate()
+        fmu.freeInstance()
+        data = np.array(rows)
+        return np.arange(n_steps + 1) * step, {n: data[:, j] for j, n in enumerate(outputs)}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def pitch_motion(theta0_deg=15.0, theta1_deg=10.0, k=0.1, velocity=99.0, semichord=0.2):
+    """The paper's prescribed pitch, theta = theta0 + theta1 cos(omega t), omega = k V / b, exact
+    rates (Laxman and Venkatesan 2007, Section III.A); returns (inputs_at, omega)."""
+    omega = k * velocity / semichord
+    th0, th1 = theta0_deg * DEG, theta1_deg * DEG
+
+    def inputs_at(t):
+        c, s = math.cos(omega * t), math.sin(omega * t)
+        return {"pitch": th0 + th1 * c, "pitch_rate": -th1 * omega * s,
+                "pitch_acceleration": -th1 * omega * omega * c, "velocity": velocity}
+    return inputs_at, omega
