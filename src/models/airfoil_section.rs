@@ -373,6 +373,36 @@ mod tests {
         assert_eq!(compared, 8); // mass, inertia, two stiffnesses, two dampings, semichord, cg_offset
     }
 
+    /// Truth: Model Exchange's derivatives are the A x + B u whose exact propagation the
+    /// Co-Simulation step takes (`Propagator::new` exponentiates these A and B), and the
+    /// declared states are [h, ḣ, ϕ, ϕ̇] in `typical_section::state` order.
+    #[test]
+    fn model_exchange_derivatives_are_the_state_space_of_the_propagator() {
+        let mut a = AirfoilSection::new();
+        a.set_model_exchange();
+        a.set_real(idx::CG_OFFSET, 0.05);
+        a.set_real(idx::TWIST_DAMPING, 0.3);
+        a.enter_initialization(0.0, &Environment::default(), &mut crate::model::NoLog).unwrap();
+        a.exit_initialization(&mut crate::model::NoLog).unwrap();
+        a.set_real(idx::LIFT, 800.0);
+        a.set_real(idx::MOMENT, -12.0);
+        let x = [0.01, -0.2, 0.03, 1.5];
+        a.set_continuous_states(&x);
+        let mut dx = [0.0; 4];
+        a.derivatives(&mut dx).unwrap();
+        let (am, bm) = a.params.state_space();
+        let expected = am * SectionState::from_column_slice(&x) + bm * Vector2::new(800.0, -12.0);
+        assert_eq!(dx.map(f64::to_bits).to_vec(), expected.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        assert_eq!(dx[0].to_bits(), x[1].to_bits());
+        assert_eq!(a.get_real(idx::PLUNGE_ACCELERATION).unwrap().to_bits(), dx[1].to_bits());
+        assert_eq!(DESCRIPTION.states, &[idx::PLUNGE, idx::PLUNGE_VELOCITY, idx::TWIST, idx::TWIST_RATE]);
+        assert_eq!(
+            DESCRIPTION.derivatives,
+            &[idx::PLUNGE_VELOCITY, idx::PLUNGE_ACCELERATION, idx::TWIST_RATE, idx::TWIST_ACCELERATION]
+        );
+        assert_eq!(DESCRIPTION.number_of_event_indicators, 0);
+    }
+
     /// Truth: a state saved and restored continues bit for bit; the step is all or nothing.
     #[test]
     fn save_restore_and_substeps_agree() {

@@ -1058,6 +1058,137 @@ mod tests {
         assert_eq!(Start::Boolean(config.mach_from_velocity), DESCRIPTION.variables[idx::MACH_FROM_VELOCITY].start);
     }
 
+    fn model_exchange(model: i32, inputs: &[(usize, f64)]) -> DynamicStall {
+        let mut m = DynamicStall::new();
+        m.set_model_exchange();
+        m.set_integer(idx::MODEL, model);
+        m.set_integer(idx::RATES, idx::RATES_INPUTS);
+        m.enter_initialization(0.0, &Environment::default(), &mut NoLog).unwrap();
+        for &(i, x) in inputs {
+            m.set_real(i, x);
+        }
+        m.exit_initialization(&mut NoLog).unwrap();
+        m
+    }
+
+    /// Truth: the right-hand side the Co-Simulation RK4 integrates is
+    /// `AeroConfig::at_motion_cached(motion).derivatives(x)` (see `integrate`); Model
+    /// Exchange's derivatives at the same motion and states are that, bit for bit, at
+    /// attached and stalled points (after the event that set the branch), for every model.
+    #[test]
+    fn model_exchange_derivatives_are_the_cs_right_hand_side_bit_for_bit() {
+        let x: Vec<f64> = (0..N_STATES).map(|k| 10.0 * (k as f64 + 1.0).sin()).collect();
+        for model in [idx::MODEL_MODIFIED, idx::MODEL_PETOT, idx::MODEL_QUASI_STEADY] {
+            for pitch_deg in [3.0, 13.0, 14.0, 22.0, 27.0, -18.0] {
+                let inputs = [
+                    (idx::PITCH, f64::to_radians(pitch_deg)),
+                    (idx::PITCH_RATE, 0.7),
+                    (idx::PITCH_ACCELERATION, -30.0),
+                    (idx::PLUNGE_VELOCITY, 0.4),
+                    (idx::PLUNGE_ACCELERATION, 2.0),
+                    (idx::VELOCITY, 95.0),
+                    (idx::VELOCITY_RATE, 12.0),
+                ];
+                let mut m = model_exchange(model, &inputs);
+                m.set_continuous_states(&x);
+                let mut dx = [0.0; N_STATES];
+                m.derivatives(&mut dx).unwrap();
+                let config = m.config().clone();
+                let motion = m.inputs;
+                let rhs = config.at_motion_cached(&motion, &mut MachCache::new()).derivatives(&AeroState::from_column_slice(&x));
+                assert_eq!(dx.map(f64::to_bits), rhs.as_slice().iter().map(|v| v.to_bits()).collect::<Vec<_>>()[..], "model {model}, pitch {pitch_deg} deg");
+                // The der(...) variables are the same numbers.
+                assert_eq!(m.get_real(idx::DER_LIFT_STALL_RATE).unwrap().to_bits(), dx[3].to_bits());
+                assert_eq!(m.get_real(idx::LIFT_CIRCULATORY_RATE).unwrap().to_bits(), dx[0].to_bits());
+                // And the outputs are Co-Simulation's loads.
+                let loads = config.loads(&motion, &AeroState::from_column_slice(&x));
+                assert_eq!(m.get_real(idx::CL).unwrap().to_bits(), loads.cl.to_bits());
+                assert_eq!(m.get_boolean(idx::STALLED).unwrap(), loads.stalled);
+            }
+        }
+    }
+
+    /// Truth: between events the branch stays the one of the last event (FMI 2.0: relations
+    /// frozen in Continuous-Time Mode), and the two branches agree at θd, where all three
+    /// stall deltas of Appendix I vanish; the event indicator is |α_eff| − θd(M).
+    #[test]
+    fn the_stall_branch_is_frozen_between_events_and_continuous_at_theta_d() {
+        let theta_d = 15.0 * (1.0 - 0.3f64 * 0.3); // M = 99/330
+        let mut m = model_exchange(idx::MODEL_MODIFIED, &[(idx::PITCH, f64::to_radians(10.0)), (idx::VELOCITY, 99.0)]);
+        let x: Vec<f64> = (0..N_STATES).map(|k| k as f64).collect();
+        m.set_continuous_states(&x);
+        let mut z = [0.0];
+        m.event_indicators(&mut z).unwrap();
+        assert!((z[0] - (10.0 - theta_d)).abs() < 1e-12);
+        // Past θd without an event: still the attached branch (ΔC = 0).
+        m.set_real(idx::PITCH, f64::to_radians(20.0));
+        let mut frozen = [0.0; N_STATES];
+        m.derivatives(&mut frozen).unwrap();
+        let cfg = m.config().clone();
+        let xs = AeroState::from_column_slice(&x);
+        let motion = m.inputs;
+        let frozen_rhs = cfg.at_motion_cached_in(&motion, &mut MachCache::new(), StallBranch::Frozen { stalled: false }).derivatives(&xs);
+        assert_eq!(frozen.to_vec(), frozen_rhs.as_slice().to_vec());
+        assert!(!m.get_boolean(idx::STALLED).unwrap());
+        // The event switches the branch and `stalled`.
+        assert!(m.update_discrete_states(&mut NoLog).unwrap());
+        assert!(m.get_boolean(idx::STALLED).unwrap());
+        let mut stalled = [0.0; N_STATES];
+        m.derivatives(&mut stalled).unwrap();
+        assert_ne!(stalled, frozen);
+        assert!(!m.update_discrete_states(&mut NoLog).unwrap(), "one update converges");
+        // Continuity at θd: the continued stalled branch equals the attached one there.
+        let at = |deg: f64, stalled: bool| {
+            let mut mm = motion;
+            mm.pitch_rad = f64::to_radians(deg);
+            cfg.at_motion_cached_in(&mm, &mut MachCache::new(), StallBranch::Frozen { stalled }).derivatives(&xs)
+        };
+        let d = (at(theta_d, true) - at(theta_d, false)).amax();
+        assert!(d < 1e-9 * at(theta_d, false).amax(), "{d}");
+    }
+
+    /// Truth: Co-Simulation's FMU state is byte for byte what it was before Model Exchange
+    /// existed (tests/python/test_bit_identity.py holds the reference bytes); Model Exchange
+    /// appends its one discrete state, and each refuses the other's bytes.
+    #[test]
+    fn model_exchange_adds_one_state_field_and_leaves_the_co_simulation_bytes_alone() {
+        let cs = initialized(|m| m.set_integer(idx::RATES, idx::RATES_INPUTS));
+        let me = model_exchange(idx::MODEL_MODIFIED, &[]);
+        let (mut a, mut b) = (Writer::default(), Writer::default());
+        cs.save(&mut a);
+        me.save(&mut b);
+        assert_eq!(b.bytes.len(), a.bytes.len() + 1);
+        let mut fresh_me = me.clone();
+        assert!(fresh_me.restore(&mut Reader::new(&a.bytes)).is_err());
+        let mut fresh_cs = cs.clone();
+        assert!(fresh_cs.restore(&mut Reader::new(&b.bytes)).is_err());
+        fresh_me.restore(&mut Reader::new(&b.bytes)).unwrap();
+        assert!(fresh_me.model_exchange);
+    }
+
+    /// Truth: the state layout of `aero::state` is the order of ModelStructure/Derivatives.
+    #[test]
+    fn the_declared_states_are_the_aerodynamic_state_vector() {
+        use crate::aero::state as s;
+        let by_state = [
+            (s::LIFT_CIRCULATORY, idx::LIFT_CIRCULATORY_STATE, idx::LIFT_CIRCULATORY_RATE),
+            (s::LIFT_CIRCULATORY_AUX, idx::LIFT_CIRCULATORY_AUX, idx::DER_LIFT_CIRCULATORY_AUX),
+            (s::LIFT_STALL, idx::LIFT_STALL_STATE, idx::LIFT_STALL_RATE),
+            (s::LIFT_STALL_RATE, idx::LIFT_STALL_RATE, idx::DER_LIFT_STALL_RATE),
+            (s::MOMENT_STALL, idx::MOMENT_STALL_STATE, idx::MOMENT_STALL_RATE),
+            (s::MOMENT_STALL_RATE, idx::MOMENT_STALL_RATE, idx::DER_MOMENT_STALL_RATE),
+            (s::DRAG_STALL, idx::DRAG_STALL_STATE, idx::DRAG_STALL_RATE),
+            (s::DRAG_STALL_RATE, idx::DRAG_STALL_RATE, idx::DER_DRAG_STALL_RATE),
+        ];
+        assert_eq!(DESCRIPTION.states.len(), N_STATES);
+        for (k, var, der) in by_state {
+            assert_eq!(DESCRIPTION.states[k], var);
+            assert_eq!(DESCRIPTION.derivatives[k], der);
+        }
+        assert_eq!(DESCRIPTION.number_of_event_indicators, 1);
+        assert!(DESCRIPTION.state_nominals.iter().all(|n| *n > 0.0));
+    }
+
     /// Truth: RK4's stability bound |λ|h ≤ RK4_STABLE_RADIUS and max_step both bound the
     /// substep: a step of h = 0.01 s at max_step = 0.00314 s takes ceil(0.01/0.00314) = 4.
     #[test]

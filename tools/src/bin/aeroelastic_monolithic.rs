@@ -195,7 +195,7 @@ fn run(o: &Options) -> Result<(), String> {
     let n = (o.duration / o.step).round() as usize;
     let mut k = 0usize;
     let outcome = simulate(&sys, x0, o.step, n, DivergenceBounds::default(), |s| {
-        if k % o.every == 0 && io_error.is_none() {
+        if k.is_multiple_of(o.every) && io_error.is_none() {
             let x = &s.state;
             if let Err(e) = writeln!(
                 w,
