@@ -1,4 +1,4 @@
-//! The FMI 2.0 Co-Simulation layer, generic over the model: C types, the exported
+//! The FMI 2.0 layer (Co-Simulation and Model Exchange), generic over the model: C types, the exported
 //! functions (the only unsafe code of the crate), the state machine, logging and
 //! serialized FMU states. It knows the models only through [`crate::model::Model`].
 
