@@ -213,7 +213,7 @@ def test_capabilities_and_structure(model_description):
     md = model_description
     cs = md.coSimulation
     assert cs.modelIdentifier == "DynamicStall"
-    assert md.fmiVersion == "2.0" and md.modelExchange is None
+    assert md.fmiVersion == "2.0" and md.modelExchange.modelIdentifier == cs.modelIdentifier  # ME too (docs/model-exchange.md)
     assert cs.canHandleVariableCommunicationStepSize
     assert cs.canInterpolateInputs
     assert cs.canGetAndSetFMUstate
