@@ -24,11 +24,14 @@ fn pitching(f: &Host, n: usize) {
 }
 
 #[test]
-fn instantiate_refuses_wrong_guid_model_exchange_empty_name_and_no_logger() {
+fn instantiate_refuses_wrong_guid_unknown_fmu_type_empty_name_and_no_logger() {
     let msgs = Host::instantiate_as("x", "{00000000-0000-0000-0000-000000000000}", FMI2_CO_SIMULATION).unwrap_err();
     assert!(msgs.iter().any(|m| m.2.contains("fmuGUID")), "{msgs:?}");
-    let msgs = Host::instantiate_as("x", DS_GUID, FMI2_MODEL_EXCHANGE).unwrap_err();
-    assert!(msgs.iter().any(|m| m.2.contains("Model Exchange")), "{msgs:?}");
+    // FMI 2.0 §2.1.5: fmuType is fmi2ModelExchange (0) or fmi2CoSimulation (1); both are
+    // declared now, anything else is refused with the value named.
+    let msgs = Host::instantiate_as("x", DS_GUID, 7).unwrap_err();
+    assert!(msgs.iter().any(|m| m.2.contains("fmuType = 7")), "{msgs:?}");
+    assert!(Host::instantiate_as("x", DS_GUID, FMI2_MODEL_EXCHANGE).is_ok(), "Model Exchange is declared");
     let msgs = Host::instantiate_as("", DS_GUID, FMI2_CO_SIMULATION).unwrap_err();
     assert!(msgs.iter().any(|m| m.2.contains("instanceName")), "{msgs:?}");
     // No logger at all: NULL, and nothing to tell it to.

@@ -297,7 +297,7 @@ def _instantiate_raw(unzip_dir, md, name, kind=1, guid=None, callbacks=None):
     return fmu, component
 
 
-@pytest.mark.parametrize("case", ["wrong_guid", "model_exchange", "empty_name", "no_logger"])
+@pytest.mark.parametrize("case", ["wrong_guid", "unknown_fmu_type", "empty_name", "no_logger"])
 def test_instantiate_refuses(unzip_dir, model_description, case):
     from dynstall.fmu import collectors as _collectors
 
@@ -308,8 +308,9 @@ def test_instantiate_refuses(unzip_dir, model_description, case):
         if case == "wrong_guid":
             fmu, c = _instantiate_raw(unzip_dir, model_description, name,
                                       guid="{00000000-0000-0000-0000-000000000000}")
-        elif case == "model_exchange":
-            fmu, c = _instantiate_raw(unzip_dir, model_description, name, kind=0)
+        elif case == "unknown_fmu_type":
+            # FMI 2.0 defines fmi2ModelExchange = 0 and fmi2CoSimulation = 1 only.
+            fmu, c = _instantiate_raw(unzip_dir, model_description, name, kind=7)
         elif case == "empty_name":
             fmu, c = _instantiate_raw(unzip_dir, model_description, "")
             messages = _collectors.get("", messages)
@@ -317,10 +318,10 @@ def test_instantiate_refuses(unzip_dir, model_description, case):
             cb = fmi2CallbackFunctions()  # logger NULL
             fmu, c = _instantiate_raw(unzip_dir, model_description, name, callbacks=cb)
         assert c is None, f"fmi2Instantiate returned an instance for {case}"
-        if case in ("wrong_guid", "model_exchange"):
+        if case in ("wrong_guid", "unknown_fmu_type"):
             text = " ".join(t for _, _, t in messages).lower()
             assert messages, f"{case}: refused without saying why"
-            word = "guid" if case == "wrong_guid" else "model"
+            word = "guid" if case == "wrong_guid" else "fmutype = 7"
             assert word in text, f"{case}: message {text!r} does not say why"
         fmu.freeLibrary()
     finally:
