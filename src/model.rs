@@ -245,6 +245,22 @@ pub trait Model: Send {
         Ok(false)
     }
 
+    /// fmi2GetDirectionalDerivative: `out[i] = Σ_j ∂unknowns[i]/∂knowns[j] · seed[j]` at the
+    /// present time, inputs and states (table indices of Real variables). Model Exchange: the
+    /// unknowns are derivatives and outputs, the knowns states and inputs; Co-Simulation: the
+    /// unknowns are outputs and the knowns inputs, at the present communication point (the
+    /// direct feedthrough, the states held). Exact (no truncation error). A variable that is
+    /// not an unknown or a known of this interface is refused, naming it.
+    fn directional_derivative(
+        &mut self,
+        _unknowns: &[usize],
+        _knowns: &[usize],
+        _seed: &[f64],
+        _out: &mut [f64],
+    ) -> ModelResult<()> {
+        Err(ModelError("directional derivatives are not provided by this model".into()))
+    }
+
     /// The nominal values of the continuous states (fmi2GetNominalsOfContinuousStates): the
     /// model description's `nominal` attributes, unless a model knows better.
     fn nominals(&self, out: &mut [f64]) {

@@ -534,15 +534,19 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
-    _v_unknown_ref: *const fmi2ValueReference,
-    _n_unknown: usize,
-    _v_known_ref: *const fmi2ValueReference,
-    _n_known: usize,
-    _dv_known: *const fmi2Real,
-    _dv_unknown: *mut fmi2Real,
+    v_unknown_ref: *const fmi2ValueReference,
+    n_unknown: usize,
+    v_known_ref: *const fmi2ValueReference,
+    n_known: usize,
+    dv_known: *const fmi2Real,
+    dv_unknown: *mut fmi2Real,
 ) -> fmi2Status {
-    guarded(c, "fmi2GetDirectionalDerivative", mask::DIRECTIONAL_DERIVATIVE, |_| {
-        Err("directional derivatives are not provided (providesDirectionalDerivative=\"false\")".into())
+    guarded(c, "fmi2GetDirectionalDerivative", mask::DIRECTIONAL_DERIVATIVE, |inst| {
+        let unknown = slice(v_unknown_ref, n_unknown, "vUnknown_ref")?;
+        let known = slice(v_known_ref, n_known, "vKnown_ref")?;
+        let seed = slice(dv_known, n_known, "dvKnown")?;
+        let out = slice_mut(dv_unknown, n_unknown, "dvUnknown")?;
+        inst.get_directional_derivative(unknown, known, seed, out)
     })
 }
 

@@ -600,6 +600,22 @@ impl Instance {
         Ok(fmi2OK)
     }
 
+    /// fmi2GetDirectionalDerivative: the unknowns' and knowns' value references resolved to
+    /// Real variables, the model's exact derivative, every value finite.
+    pub fn get_directional_derivative(&mut self, unknown: &[u32], known: &[u32], seed: &[f64], out: &mut [f64]) -> Outcome {
+        let unknowns = unknown.iter().map(|&vr| self.index(VarType::Real, vr)).collect::<Result<Vec<_>, _>>()?;
+        let knowns = known.iter().map(|&vr| self.index(VarType::Real, vr)).collect::<Result<Vec<_>, _>>()?;
+        if let Some(j) = seed.iter().position(|v| !v.is_finite()) {
+            return Err(format!("dvKnown[{j}] = {} (for {}): not a finite number", seed[j], self.variables()[knowns[j]].name));
+        }
+        self.model.directional_derivative(&unknowns, &knowns, seed, out).map_err(|e| e.0)?;
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            let name = self.variables()[unknowns[i]].name;
+            return Err(format!("the derivative of {name} = {}: the model produced a non-finite value", out[i]));
+        }
+        Ok(fmi2OK)
+    }
+
     pub fn get_event_indicators(&mut self, z: &mut [f64]) -> Outcome {
         let ni = self.description.number_of_event_indicators;
         if z.len() != ni {

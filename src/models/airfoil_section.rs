@@ -347,11 +347,104 @@ impl Model for AirfoilSection {
         dx.copy_from_slice(self.state_derivatives().as_slice());
         Ok(())
     }
+
+    /// The section is linear (Eq. 24): every unknown is a row of `[I | 0]` (the states, which
+    /// are outputs) or of `[A | B]` (the accelerations), so the derivative is exact.
+    fn directional_derivative(&mut self, unknowns: &[usize], knowns: &[usize], seed: &[f64], out: &mut [f64]) -> ModelResult<()> {
+        let (a, b) = self.params.state_space();
+        // Column of a known in [x (4) | lift, moment (2)].
+        let column = |j: usize| -> ModelResult<usize> {
+            if let Some(k) = load_component(j) {
+                return Ok(4 + k);
+            }
+            match state_of(j) {
+                Some(k) if self.model_exchange => Ok(k),
+                Some(_) => Err(ModelError(format!(
+                    "{} is a state: in Co-Simulation the known variables of a directional derivative are the inputs \
+                     (lift, moment)",
+                    DESCRIPTION.variables[j].name
+                ))),
+                None => Err(ModelError(format!(
+                    "{}: not a known variable of a directional derivative (the inputs lift, moment{})",
+                    DESCRIPTION.variables[j].name,
+                    if self.model_exchange { ", and the states" } else { "" }
+                ))),
+            }
+        };
+        let columns = knowns.iter().map(|&j| column(j)).collect::<ModelResult<Vec<_>>>()?;
+        for (slot, &i) in out.iter_mut().zip(unknowns) {
+            let row = |c: usize| -> ModelResult<f64> {
+                let dynamic = |r: usize| if c < 4 { a[(r, c)] } else { b[(r, c - 4)] };
+                Ok(match i {
+                    idx::PLUNGE_ACCELERATION => dynamic(state::PLUNGE_VELOCITY),
+                    idx::TWIST_ACCELERATION => dynamic(state::TWIST_RATE),
+                    _ => match state_of(i) {
+                        Some(k) => f64::from(u8::from(c == k)),
+                        None => {
+                            return Err(ModelError(format!(
+                                "{}: not an unknown of a directional derivative (the outputs and the states' derivatives)",
+                                DESCRIPTION.variables[i].name
+                            )))
+                        }
+                    },
+                })
+            };
+            let mut sum = 0.0;
+            for (&c, &s) in columns.iter().zip(seed) {
+                sum += row(c)? * s;
+            }
+            *slot = sum;
+        }
+        Ok(())
+    }
+}
+
+/// The state component of table index `i`, if that variable is a continuous state.
+fn state_of(i: usize) -> Option<usize> {
+    DESCRIPTION.states.iter().position(|&s| s == i)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Truth: Eq. 24 solved by hand for the accelerations. With D = m Iϕ − Sϕ²,
+    /// ḧ = (Iϕ(−L − K_h h − c_h ḣ) − Sϕ(M − K_ϕ ϕ − c_ϕ ϕ̇)) / D and
+    /// ϕ̈ = (m(M − K_ϕ ϕ − c_ϕ ϕ̇) − Sϕ(−L − K_h h − c_h ḣ)) / D; the states' derivatives are
+    /// the rates. Model Exchange: states and loads are knowns; Co-Simulation: loads only.
+    #[test]
+    fn directional_derivatives_are_eq_24_solved_by_hand() {
+        let mut m = AirfoilSection::new();
+        m.set_real(idx::CG_OFFSET, 0.05);
+        m.set_real(idx::PLUNGE_DAMPING, 3.0);
+        m.set_real(idx::TWIST_DAMPING, 0.4);
+        m.set_model_exchange();
+        let p = m.params;
+        let s = p.static_unbalance_kgm();
+        let d = p.mass_kg * p.inertia_kgm2 - s * s;
+        let (kh, kp, ch, cp) = (p.plunge_stiffness_npm, p.twist_stiffness_nmprad, p.plunge_damping_nspm, p.twist_damping_nmsprad);
+        let (mm, ii) = (p.mass_kg, p.inertia_kgm2);
+        let knowns = [idx::PLUNGE, idx::PLUNGE_VELOCITY, idx::TWIST, idx::TWIST_RATE, idx::LIFT, idx::MOMENT];
+        let expected_h = [-ii * kh / d, -ii * ch / d, s * kp / d, s * cp / d, -ii / d, -s / d];
+        let expected_p = [s * kh / d, s * ch / d, -mm * kp / d, -mm * cp / d, s / d, mm / d];
+        for (j, &k) in knowns.iter().enumerate() {
+            let mut out = [0.0; 4];
+            let unknowns = [idx::PLUNGE_ACCELERATION, idx::TWIST_ACCELERATION, idx::PLUNGE_VELOCITY, idx::TWIST];
+            m.directional_derivative(&unknowns, &[k], &[1.0], &mut out).unwrap();
+            let name = DESCRIPTION.variables[k].name;
+            assert!((out[0] - expected_h[j]).abs() <= 1e-12 * expected_h[j].abs().max(1.0), "d hdd / d {name}: {} vs {}", out[0], expected_h[j]);
+            assert!((out[1] - expected_p[j]).abs() <= 1e-12 * expected_p[j].abs().max(1.0), "d phidd / d {name}: {} vs {}", out[1], expected_p[j]);
+            assert_eq!(out[2], f64::from(u8::from(k == idx::PLUNGE_VELOCITY)), "d hd / d {name}");
+            assert_eq!(out[3], f64::from(u8::from(k == idx::TWIST)), "d phi / d {name}");
+        }
+        // Co-Simulation: a state is not a known (the feedthrough is loads -> accelerations).
+        let mut cs = AirfoilSection::new();
+        let e = cs.directional_derivative(&[idx::PLUNGE_ACCELERATION], &[idx::TWIST], &[1.0], &mut [0.0]).unwrap_err();
+        assert!(e.0.starts_with("twist is a state"), "{e}");
+        let mut out = [0.0];
+        cs.directional_derivative(&[idx::TWIST_ACCELERATION], &[idx::MOMENT], &[2.0], &mut out).unwrap();
+        assert_eq!(out[0], 2.0 / cs.params.inertia_kgm2); // cg on the elastic axis: phidd = M / I
+    }
 
     /// Truth: one source for defaults (docs/contract.md, Variables) — the safe API's
     /// `SectionParameters::default()` (the paper's section, Section III.B) and the model
