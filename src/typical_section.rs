@@ -44,6 +44,36 @@ pub mod state {
     pub const TWIST_RATE: usize = 3;
 }
 
+/// What an output of the AirfoilSection FMU is: a state, or the rate of one (an acceleration).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SectionOutput {
+    State(usize),
+    /// d/dt of the state at this index: ḧ (of [`state::PLUNGE_VELOCITY`]) or ϕ̈.
+    Acceleration(usize),
+}
+
+/// The FMU's Real outputs in model-description order: plunge, plunge_velocity,
+/// plunge_acceleration, twist, twist_rate, twist_acceleration.
+pub const SECTION_OUTPUTS: [SectionOutput; 6] = [
+    SectionOutput::State(state::PLUNGE),
+    SectionOutput::State(state::PLUNGE_VELOCITY),
+    SectionOutput::Acceleration(state::PLUNGE_VELOCITY),
+    SectionOutput::State(state::TWIST),
+    SectionOutput::State(state::TWIST_RATE),
+    SectionOutput::Acceleration(state::TWIST_RATE),
+];
+
+/// The section's Jacobians, x = [h, ḣ, ϕ, ϕ̇], u = [lift, moment] (the FMU's inputs),
+/// y = [`SECTION_OUTPUTS`]: ∂ẋ/∂x = A, ∂ẋ/∂u = B of Eq. 24's state space, ∂y/∂x and
+/// ∂y/∂u the identity on the states and the rows of A and B on the accelerations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectionJacobians {
+    pub dxdx: Matrix4<f64>,
+    pub dxdu: SMatrix<f64, 4, 2>,
+    pub dydx: SMatrix<f64, 6, 4>,
+    pub dydu: SMatrix<f64, 6, 2>,
+}
+
 /// The section's structural data, SI, per unit span.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SectionParameters {
@@ -172,6 +202,24 @@ impl SectionParameters {
         let w2_high = (b + disc) / (2.0 * a);
         let hz = |w2: f64| w2.max(0.0).sqrt() / (2.0 * std::f64::consts::PI);
         (hz(w2_low), hz(w2_high))
+    }
+
+    /// The exact Jacobians of the section (it is linear, so they are its state space and
+    /// hold everywhere): see [`SectionJacobians`].
+    pub fn jacobians(&self) -> SectionJacobians {
+        let (a, b) = self.state_space();
+        let mut dydx = SMatrix::<f64, 6, 4>::zeros();
+        let mut dydu = SMatrix::<f64, 6, 2>::zeros();
+        for (row, output) in SECTION_OUTPUTS.iter().enumerate() {
+            match *output {
+                SectionOutput::State(i) => dydx[(row, i)] = 1.0,
+                SectionOutput::Acceleration(i) => {
+                    dydx.set_row(row, &a.row(i));
+                    dydu.set_row(row, &b.row(i));
+                }
+            }
+        }
+        SectionJacobians { dxdx: a, dxdu: b, dydx, dydu }
     }
 
     /// `ẋ = A x + B [L, M]ᵀ`.
@@ -400,6 +448,54 @@ mod tests {
     }
 
     /// Truth: a mass matrix that is not positive definite is refused, naming cg_offset.
+    /// Truth: Eq. 24 solved by hand. With D = m Iϕ − Sϕ² and M⁻¹ = [[Iϕ, −Sϕ], [−Sϕ, m]]/D,
+    ///   ḧ = [−Iϕ(L + c_h ḣ + K_h h) − Sϕ(M − c_ϕ ϕ̇ − K_ϕ ϕ)]/D,
+    ///   ϕ̈ = [ Sϕ(L + c_h ḣ + K_h h) + m(M − c_ϕ ϕ̇ − K_ϕ ϕ)]/D,
+    /// so A = [[0, 1, 0, 0], [−Iϕ K_h, −Iϕ c_h, Sϕ K_ϕ, Sϕ c_ϕ]/D, [0, 0, 0, 1],
+    /// [Sϕ K_h, Sϕ c_h, −m K_ϕ, −m c_ϕ]/D] and B = [[0, 0], [−Iϕ, −Sϕ]/D, [0, 0], [Sϕ, m]/D];
+    /// and the accelerations the section integrates are A x + B u.
+    #[test]
+    fn jacobians_are_eq_24_by_hand() {
+        let p = SectionParameters {
+            cg_offset_chords: 0.1,
+            plunge_damping_nspm: 3.0,
+            twist_damping_nmsprad: 0.4,
+            ..SectionParameters::default()
+        };
+        let (m, i, kh, kp, ch, cp) = (
+            p.mass_kg,
+            p.inertia_kgm2,
+            p.plunge_stiffness_npm,
+            p.twist_stiffness_nmprad,
+            p.plunge_damping_nspm,
+            p.twist_damping_nmsprad,
+        );
+        let s = m * 0.1 * 2.0 * p.semichord_m;
+        let d = m * i - s * s;
+        #[rustfmt::skip]
+        let a = Matrix4::new(
+            0.0, 1.0, 0.0, 0.0,
+            -i * kh / d, -i * ch / d, s * kp / d, s * cp / d,
+            0.0, 0.0, 0.0, 1.0,
+            s * kh / d, s * ch / d, -m * kp / d, -m * cp / d,
+        );
+        #[rustfmt::skip]
+        let b = SMatrix::<f64, 4, 2>::new(0.0, 0.0, -i / d, -s / d, 0.0, 0.0, s / d, m / d);
+        let j = p.jacobians();
+        assert!((j.dxdx - a).amax() <= 1e-12 * a.amax(), "{} vs {a}", j.dxdx);
+        assert!((j.dxdu - b).amax() <= 1e-12 * b.amax(), "{} vs {b}", j.dxdu);
+        let x = SectionState::new(0.01, -0.2, 0.05, 0.7);
+        let u = Vector2::new(120.0, -8.0);
+        let xdot = a * x + b * u;
+        let acc = p.accelerations(&x, u[0], u[1]);
+        assert!((acc[0] - xdot[1]).abs() <= 1e-12 * xdot.amax() && (acc[1] - xdot[3]).abs() <= 1e-12 * xdot.amax());
+        let y = j.dydx * x + j.dydu * u;
+        let want = [x[0], x[1], acc[0], x[2], x[3], acc[1]];
+        for k in 0..6 {
+            assert!((y[k] - want[k]).abs() <= 1e-12 * xdot.amax(), "output {k}");
+        }
+    }
+
     #[test]
     fn refuses_an_indefinite_mass_matrix() {
         let p = SectionParameters { cg_offset_chords: 0.3, ..Default::default() };

@@ -15,26 +15,29 @@
 
 use super::airfoil::{StallDeltas, StallMachTerms, StaticAirfoil};
 use super::coefficients::{LoadCoefficients, MachFactors, StateCoefficients};
+use super::scalar::Scalar;
 use super::{AeroConfig, AirfoilKind};
 use crate::aero::polar::Polar;
 use std::sync::Arc;
 
-/// The terms of one Mach number for one airfoil.
+/// The terms of one Mach number for one airfoil. `T = f64`: values (what the memo
+/// holds); a dual `T` carries the derivatives of every term along that of the Mach number
+/// (built fresh, never memoized: see `derivatives.rs`).
 #[derive(Clone, Debug)]
-pub struct MachTerms {
-    pub factors: MachFactors,
-    pub airfoil: StaticAirfoil,
-    pub state: StateCoefficients,
+pub struct MachTerms<T = f64> {
+    pub factors: MachFactors<T>,
+    pub airfoil: StaticAirfoil<T>,
+    pub state: StateCoefficients<T>,
     /// Eqs. A4, A6 factors (NACA 0012), computed at the first stalled instant.
-    stall: Option<StallMachTerms>,
+    stall: Option<StallMachTerms<T>>,
     /// Eqs. 1, 4 coefficients, computed at the first load evaluation.
-    load: Option<LoadCoefficients>,
+    load: Option<LoadCoefficients<T>>,
 }
 
-impl MachTerms {
+impl<T: Scalar> MachTerms<T> {
     /// The terms of `cfg`'s airfoil at Mach number `mach`; stall and load terms deferred.
     #[inline]
-    pub fn new(cfg: &AeroConfig, mach: f64) -> Self {
+    pub fn new(cfg: &AeroConfig, mach: T) -> Self {
         let factors = MachFactors::new(mach);
         Self {
             factors,
@@ -48,7 +51,7 @@ impl MachTerms {
     /// ΔCz, ΔCm, ΔCd at effective angle `alpha_deg`: the table's deviations, or
     /// Appendix I's deltas (see [`StaticAirfoil::stall_deltas`]).
     #[inline(always)]
-    pub fn stall_deltas(&mut self, cfg: &AeroConfig, alpha_deg: f64) -> StallDeltas {
+    pub fn stall_deltas(&mut self, cfg: &AeroConfig, alpha_deg: T) -> StallDeltas<T> {
         match (cfg.airfoil, cfg.polar.as_deref()) {
             (AirfoilKind::Table, Some(polar)) => {
                 let d = polar.deviations(alpha_deg);
@@ -59,13 +62,13 @@ impl MachTerms {
                 let t = *self.stall.get_or_insert_with(|| StallMachTerms::at_mach(mach));
                 self.airfoil.stall_deltas_with(alpha_deg, &t)
             }
-            _ => StallDeltas::default(),
+            _ => StallDeltas::zero(),
         }
     }
 
     /// The load coefficients of Eqs. 1, 4 at this Mach number.
     #[inline]
-    pub fn load(&mut self) -> LoadCoefficients {
+    pub fn load(&mut self) -> LoadCoefficients<T> {
         let factors = self.factors;
         *self.load.get_or_insert_with(|| LoadCoefficients::from_factors(&factors))
     }

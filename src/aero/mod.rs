@@ -9,16 +9,19 @@
 
 pub mod airfoil;
 pub mod coefficients;
+pub mod derivatives;
 pub mod mach_cache;
 pub mod onera;
 pub mod quasi_steady;
 pub mod input_checks;
 pub mod polar;
+pub mod scalar;
 
 #[cfg(test)]
 mod tests;
 
 use nalgebra::SVector;
+use scalar::Scalar;
 
 /// Which aerodynamic model drives the loads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -148,24 +151,27 @@ impl Default for AeroConfig {
 }
 
 /// The airfoil's motion at one instant, SI: the FMU's inputs with their rates.
+pub type Motion = MotionOf<f64>;
+
+/// [`Motion`] in any [`Scalar`]: `MotionOf<Dual>` carries a direction of the inputs.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Motion {
-    pub pitch_rad: f64,
-    pub pitch_rate_radps: f64,
-    pub pitch_acc_radps2: f64,
+pub struct MotionOf<T> {
+    pub pitch_rad: T,
+    pub pitch_rate_radps: T,
+    pub pitch_acc_radps2: T,
     /// Plunge of the quarter chord, positive down.
-    pub plunge_m: f64,
-    pub plunge_vel_mps: f64,
-    pub plunge_acc_mps2: f64,
-    pub velocity_mps: f64,
-    pub velocity_rate_mps2: f64,
+    pub plunge_m: T,
+    pub plunge_vel_mps: T,
+    pub plunge_acc_mps2: T,
+    pub velocity_mps: T,
+    pub velocity_rate_mps2: T,
 }
 
-impl Motion {
+impl<T: Copy> MotionOf<T> {
     /// The fields in the order of the FMU's inputs (pitch, pitch_rate, pitch_acceleration,
     /// plunge, plunge_velocity, plunge_acceleration, velocity, velocity_rate).
     #[inline]
-    pub fn to_array(&self) -> [f64; 8] {
+    pub fn to_array(&self) -> [T; 8] {
         [
             self.pitch_rad,
             self.pitch_rate_radps,
@@ -180,7 +186,7 @@ impl Motion {
 
     /// The inverse of [`Motion::to_array`].
     #[inline]
-    pub fn from_array(v: [f64; 8]) -> Self {
+    pub fn from_array(v: [T; 8]) -> Self {
         let [pitch_rad, pitch_rate_radps, pitch_acc_radps2, plunge_m, plunge_vel_mps, plunge_acc_mps2, velocity_mps, velocity_rate_mps2] =
             v;
         Self {
@@ -204,6 +210,9 @@ pub const N_STATES: usize = 8;
 /// 2 Γ2, 3 dΓ2/dt, 4 Γm2, 5 dΓm2/dt, 6 Γd2, 7 dΓd2/dt.
 pub type AeroState = SVector<f64, N_STATES>;
 
+/// [`AeroState`] in any [`Scalar`].
+pub type StateOf<T> = SVector<T, N_STATES>;
+
 /// Indices into [`AeroState`].
 pub mod state {
     pub const LIFT_CIRCULATORY: usize = 0;
@@ -217,19 +226,22 @@ pub mod state {
 }
 
 /// Loads and diagnostics at one instant.
+pub type Loads = LoadsOf<f64>;
+
+/// [`Loads`] in any [`Scalar`] (the flags are those of the value).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Loads {
-    pub cl: f64,
-    pub cm: f64,
-    pub cd: f64,
-    pub lift_n: f64,
-    pub moment_nm: f64,
-    pub drag_n: f64,
-    pub alpha_eff_rad: f64,
-    pub mach: f64,
+pub struct LoadsOf<T> {
+    pub cl: T,
+    pub cm: T,
+    pub cd: T,
+    pub lift_n: T,
+    pub moment_nm: T,
+    pub drag_n: T,
+    pub alpha_eff_rad: T,
+    pub mach: T,
     pub stalled: bool,
     /// dΓ1/dt, for display (the state itself may hold an auxiliary variable).
-    pub lift_circulatory_rate: f64,
+    pub lift_circulatory_rate: T,
     /// true when the airfoil data are used outside the range where they are credible
     /// (NACA 23010 linear data past attached flow); the FMU warns once.
     pub outside_credible_range: bool,
@@ -264,10 +276,16 @@ impl AeroConfig {
     /// Mach number in use: V/speed_of_sound if `mach_from_velocity`, else `mach_number`.
     #[inline]
     pub fn mach(&self, m: &Motion) -> f64 {
+        self.mach_of(m)
+    }
+
+    /// [`AeroConfig::mach`] in any [`Scalar`].
+    #[inline]
+    pub fn mach_of<T: Scalar>(&self, m: &MotionOf<T>) -> T {
         if self.mach_from_velocity {
             m.velocity_mps / self.speed_of_sound_mps
         } else {
-            self.mach_number
+            T::cst(self.mach_number)
         }
     }
 
@@ -303,10 +321,16 @@ impl AeroConfig {
     /// two midpoint evaluations, and reuse a substep's end for the next one's start.
     #[inline]
     pub fn at_motion(&self, m: &Motion) -> AeroInstant<'_> {
+        self.at_motion_of(m)
+    }
+
+    /// [`AeroConfig::at_motion`] in any [`Scalar`] (the Mach-only terms computed fresh).
+    #[inline]
+    pub fn at_motion_of<T: Scalar>(&self, m: &MotionOf<T>) -> AeroInstant<'_, T> {
         match self.model {
             ModelKind::QuasiSteady => AeroInstant { config: self, motion: *m, onera: None },
             ModelKind::Petot | ModelKind::Modified => {
-                self.at_motion_with(m, &mut mach_cache::MachTerms::new(self, self.mach(m)))
+                self.at_motion_with(m, &mut mach_cache::MachTerms::new(self, self.mach_of(m)))
             }
         }
     }
@@ -324,49 +348,53 @@ impl AeroConfig {
     /// The ONERA model (Petot or modified) at `m`, with `terms` the Mach-only terms at
     /// `self.mach(m)`.
     #[inline(always)]
-    fn at_motion_with(&self, m: &Motion, terms: &mut mach_cache::MachTerms) -> AeroInstant<'_> {
+    fn at_motion_with<T: Scalar>(&self, m: &MotionOf<T>, terms: &mut mach_cache::MachTerms<T>) -> AeroInstant<'_, T> {
         AeroInstant { config: self, motion: *m, onera: Some(onera::OneraInstant::new(self, m, terms)) }
     }
 }
 
-/// The model evaluated at one motion (see [`AeroConfig::at_motion`]).
+/// The model evaluated at one motion (see [`AeroConfig::at_motion`]); `T` = f64 for
+/// values, a dual number for derivatives (`derivatives.rs`).
 #[derive(Clone, Copy, Debug)]
-pub struct AeroInstant<'a> {
+pub struct AeroInstant<'a, T = f64> {
     config: &'a AeroConfig,
-    motion: Motion,
+    motion: MotionOf<T>,
     /// The ONERA coefficients at this motion (Petot and modified; `None` if quasi-steady).
-    onera: Option<onera::OneraInstant>,
+    onera: Option<onera::OneraInstant<T>>,
 }
 
-impl AeroInstant<'_> {
+impl<T: Scalar> AeroInstant<'_, T> {
     /// dx/dt at this motion; see [`AeroConfig::derivatives`].
     #[inline]
-    pub fn derivatives(&self, x: &AeroState) -> AeroState {
+    pub fn derivatives(&self, x: &StateOf<T>) -> StateOf<T> {
         match &self.onera {
-            None => AeroState::zeros(),
+            None => StateOf::<T>::from_element(T::cst(0.0)),
             Some(onera) => onera.derivatives(x),
         }
     }
 
     /// Loads at this motion; see [`AeroConfig::loads`].
     #[inline]
-    pub fn loads(&self, x: &AeroState) -> Loads {
-        let mut terms = mach_cache::MachTerms::new(self.config, self.config.mach(&self.motion));
+    pub fn loads(&self, x: &StateOf<T>) -> LoadsOf<T> {
+        let mut terms = mach_cache::MachTerms::new(self.config, self.config.mach_of(&self.motion));
         self.loads_with(x, &mut terms)
     }
+
+    #[inline]
+    fn loads_with(&self, x: &StateOf<T>, terms: &mut mach_cache::MachTerms<T>) -> LoadsOf<T> {
+        match &self.onera {
+            None => quasi_steady::loads(self.config, &self.motion, terms),
+            Some(onera) => onera.loads(self.config, x, terms),
+        }
+    }
+}
+
+impl AeroInstant<'_> {
 
     /// [`AeroInstant::loads`] with the Mach-only terms from `cache`.
     #[inline]
     pub fn loads_cached(&self, x: &AeroState, cache: &mut mach_cache::MachCache) -> Loads {
         self.loads_with(x, cache.terms(self.config, self.config.mach(&self.motion)))
-    }
-
-    #[inline]
-    fn loads_with(&self, x: &AeroState, terms: &mut mach_cache::MachTerms) -> Loads {
-        match &self.onera {
-            None => quasi_steady::loads(self.config, &self.motion, terms),
-            Some(onera) => onera.loads(self.config, x, terms),
-        }
     }
 
     /// Fastest eigenvalue modulus at this motion; see [`AeroConfig::fastest_rate_per_s`].
@@ -412,17 +440,17 @@ impl AeroConfig {
 /// Dimensional loads and diagnostics from the coefficients: q = ½ρV², S = 2b·span,
 /// L = CL q S, D = CD q S, M = CM q S 2b.
 #[inline]
-pub(crate) fn loads_from_coefficients(
+pub(crate) fn loads_from_coefficients<T: Scalar>(
     cfg: &AeroConfig,
-    v_mps: f64,
-    (cl, cm, cd): (f64, f64, f64),
-    alpha_eff_rad: f64,
-    airfoil: &airfoil::StaticAirfoil,
-    lift_circulatory_rate: f64,
-) -> Loads {
-    let dynamic_pressure_area = 0.5 * cfg.air_density_kgpm3 * v_mps * v_mps * 2.0 * cfg.semichord_m * cfg.span_m;
+    v_mps: T,
+    (cl, cm, cd): (T, T, T),
+    alpha_eff_rad: T,
+    airfoil: &airfoil::StaticAirfoil<T>,
+    lift_circulatory_rate: T,
+) -> LoadsOf<T> {
+    let dynamic_pressure_area = v_mps * (0.5 * cfg.air_density_kgpm3) * v_mps * 2.0 * cfg.semichord_m * cfg.span_m;
     let alpha_eff_deg = alpha_eff_rad * onera::DEG_PER_RAD;
-    Loads {
+    LoadsOf {
         cl,
         cm,
         cd,

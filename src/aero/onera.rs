@@ -7,38 +7,39 @@
 
 use super::coefficients::{largest_root_modulus_squared, StallCoefficients};
 use super::mach_cache::MachTerms;
-use super::{state, AeroConfig, AeroState, Loads, ModelKind, Motion};
+use super::scalar::Scalar;
+use super::{state, AeroConfig, LoadsOf, ModelKind, MotionOf, StateOf};
 
 /// Degrees per radian: the single SI → degree factor of the ONERA equations.
 pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
 
 /// The motion as the ONERA equations see it: angles in degrees.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OneraKinematics {
+pub struct OneraKinematics<T = f64> {
     /// V, m/s.
-    pub v_mps: f64,
+    pub v_mps: T,
     /// 1/V, s/m.
-    pub inv_v_spm: f64,
+    pub inv_v_spm: T,
     /// V/b, 1/s.
-    pub v_over_b_per_s: f64,
+    pub v_over_b_per_s: T,
     /// Effective angle W0/V = θ + ḣ/V, deg.
-    pub alpha_eff_deg: f64,
+    pub alpha_eff_deg: T,
     /// W0 = V(ḣ/V + θ), deg·m/s.
-    pub w0_degmps: f64,
+    pub w0_degmps: T,
     /// W1 = b θ̇, deg·m/s.
-    pub w1_degmps: f64,
+    pub w1_degmps: T,
     /// Ẇ0 = ḧ + V̇ θ + V θ̇, deg·m/s².
-    pub w0_rate_degmps2: f64,
+    pub w0_rate_degmps2: T,
     /// Ẇ1 = b θ̈, deg·m/s².
-    pub w1_rate_degmps2: f64,
+    pub w1_rate_degmps2: T,
 }
 
-impl OneraKinematics {
+impl<T: Scalar> OneraKinematics<T> {
     /// The one place where SI angles become the degrees of the ONERA equations.
     #[inline]
-    pub fn from_motion(semichord_m: f64, m: &Motion) -> Self {
+    pub fn from_motion(semichord_m: f64, m: &MotionOf<T>) -> Self {
         let v = m.velocity_mps;
-        let inv_v = 1.0 / v;
+        let inv_v = T::cst(1.0) / v;
         let w0_radmps = v * m.pitch_rad + m.plunge_vel_mps;
         Self {
             v_mps: v,
@@ -46,10 +47,10 @@ impl OneraKinematics {
             v_over_b_per_s: v / semichord_m,
             alpha_eff_deg: w0_radmps * inv_v * DEG_PER_RAD,
             w0_degmps: w0_radmps * DEG_PER_RAD,
-            w1_degmps: semichord_m * m.pitch_rate_radps * DEG_PER_RAD,
+            w1_degmps: m.pitch_rate_radps * semichord_m * DEG_PER_RAD,
             w0_rate_degmps2: (m.plunge_acc_mps2 + m.velocity_rate_mps2 * m.pitch_rad + v * m.pitch_rate_radps)
                 * DEG_PER_RAD,
-            w1_rate_degmps2: semichord_m * m.pitch_acc_radps2 * DEG_PER_RAD,
+            w1_rate_degmps2: m.pitch_acc_radps2 * semichord_m * DEG_PER_RAD,
         }
     }
 }
@@ -57,41 +58,60 @@ impl OneraKinematics {
 /// The state equations at one motion in affine form, dx/dt = A x + f: the state
 /// vector enters linearly, the motion only through A and f.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct StateEquations {
+pub struct StateEquations<T = f64> {
     /// dΓ1/dt = gamma1_from_gamma1 Γ1 + gamma1_from_aux y + gamma1_forcing.
-    pub gamma1_from_gamma1: f64,
-    pub gamma1_from_aux: f64,
-    pub gamma1_forcing: f64,
+    pub gamma1_from_gamma1: T,
+    pub gamma1_from_aux: T,
+    pub gamma1_forcing: T,
     /// dy/dt = aux_from_gamma1 Γ1 + aux_from_aux y + aux_forcing (modified only).
-    pub aux_from_gamma1: f64,
-    pub aux_from_aux: f64,
-    pub aux_forcing: f64,
+    pub aux_from_gamma1: T,
+    pub aux_from_aux: T,
+    pub aux_forcing: T,
     /// Stall equations of lift, moment, drag (Eqs. 3/18, 5, 7):
     /// Γ̈ = −damping Γ̇ − stiffness Γ + forcing, damping = a V/b, stiffness = r (V/b)²,
     /// forcing = −[r (V/b)² V ΔC + E (V/b) Ẇ0].
-    pub stall_damping_per_s: [f64; 3],
-    pub stall_stiffness_per_s2: [f64; 3],
-    pub stall_forcing: [f64; 3],
+    pub stall_damping_per_s: [T; 3],
+    pub stall_stiffness_per_s2: [T; 3],
+    pub stall_forcing: [T; 3],
+}
+
+impl<T: Scalar> StateEquations<T> {
+    /// Every coefficient 0 (the `Default` of `f64` equations).
+    #[inline(always)]
+    pub fn zero() -> Self {
+        let z = T::cst(0.0);
+        Self {
+            gamma1_from_gamma1: z,
+            gamma1_from_aux: z,
+            gamma1_forcing: z,
+            aux_from_gamma1: z,
+            aux_from_aux: z,
+            aux_forcing: z,
+            stall_damping_per_s: [z; 3],
+            stall_stiffness_per_s2: [z; 3],
+            stall_forcing: [z; 3],
+        }
+    }
 }
 
 /// Everything the state equations and loads need at one motion, evaluated once: the
 /// equations themselves, and the few angle-dependent values the loads add to the
 /// Mach-only terms of the [`super::mach_cache::MachCache`].
 #[derive(Clone, Copy, Debug)]
-pub struct OneraInstant {
-    pub kinematics: OneraKinematics,
+pub struct OneraInstant<T = f64> {
+    pub kinematics: OneraKinematics<T>,
     /// Mach number in use at this instant.
-    pub mach: f64,
+    pub mach: T,
     /// ΔCz at this instant (signed; Eq. A2 or the table's deviation).
-    pub delta_lift: f64,
-    pub equations: StateEquations,
+    pub delta_lift: T,
+    pub equations: StateEquations<T>,
 }
 
-impl OneraInstant {
+impl<T: Scalar> OneraInstant<T> {
     /// The model at motion `m`, with `terms` the Mach-only terms at `cfg.mach(m)` (from a
     /// [`super::mach_cache::MachCache`], or fresh).
     #[inline(always)]
-    pub fn new(cfg: &AeroConfig, m: &Motion, terms: &mut MachTerms) -> Self {
+    pub fn new(cfg: &AeroConfig, m: &MotionOf<T>, terms: &mut MachTerms<T>) -> Self {
         let k = OneraKinematics::from_motion(cfg.semichord_m, m);
         let mach = terms.factors.mach;
         let deltas = terms.stall_deltas(cfg, k.alpha_eff_deg);
@@ -107,7 +127,7 @@ impl OneraInstant {
         let slope = airfoil.lift_slope_per_deg;
         // u = ∂CzL/∂θ W0 + σ W1: the quasi-steady circulation Γ1 tends to (m/s).
         let quasi_steady_input = slope * w0_from_zero_lift_degmps + c.sigma_per_deg * k.w1_degmps;
-        let mut eq = StateEquations::default();
+        let mut eq = StateEquations::zero();
         match cfg.model {
             ModelKind::QuasiSteady => {}
             ModelKind::Petot => {
@@ -127,17 +147,17 @@ impl OneraInstant {
                 let ck = &cfg.lift_deficiency;
                 // dM/dt = V̇/a = V̇ M/V when M = V/a; 0 for a fixed Mach number.
                 let mach_rate_per_s =
-                    if cfg.mach_from_velocity { m.velocity_rate_mps2 * mach * k.inv_v_spm } else { 0.0 };
+                    if cfg.mach_from_velocity { m.velocity_rate_mps2 * mach * k.inv_v_spm } else { T::cst(0.0) };
                 let input_rate = slope * w0_rate_from_zero_lift_degmps2 + c.sigma_per_deg * k.w1_rate_degmps2;
                 let coefficient_rate = mach_rate_per_s
                     * (airfoil.lift_slope_per_deg_dmach * k.w0_rate_degmps2
                         + c.sigma_per_deg_dmach * k.w1_rate_degmps2);
-                eq.gamma1_from_aux = 1.0;
-                eq.gamma1_forcing = ck.a1 * input_rate;
-                eq.aux_from_gamma1 = -ck.b3 * omega2;
-                eq.aux_from_aux = -ck.b2 * omega;
+                eq.gamma1_from_aux = T::cst(1.0);
+                eq.gamma1_forcing = input_rate * ck.a1;
+                eq.aux_from_gamma1 = omega2 * (-ck.b3);
+                eq.aux_from_aux = omega * (-ck.b2);
                 eq.aux_forcing = omega2 * ck.a3 * quasi_steady_input + omega * (ck.a2 - ck.b2 * ck.a1) * input_rate
-                    - ck.a1 * coefficient_rate;
+                    - coefficient_rate * ck.a1;
             }
         }
         // Eqs. 3 = 18, 5, 7: Γ̈ + a(V/b)Γ̇ + r(V/b)²Γ = −[r(V/b)² V ΔC + E(V/b) Ẇ0].
@@ -156,7 +176,7 @@ impl OneraInstant {
 
     /// dΓ1/dt and dy/dt of the attached-flow lift state and its auxiliary.
     #[inline]
-    pub fn lift_circulatory_rates(&self, x: &AeroState) -> (f64, f64) {
+    pub fn lift_circulatory_rates(&self, x: &StateOf<T>) -> (T, T) {
         let eq = &self.equations;
         let gamma1 = x[state::LIFT_CIRCULATORY];
         let aux = x[state::LIFT_CIRCULATORY_AUX];
@@ -168,10 +188,10 @@ impl OneraInstant {
 
     /// dx/dt of the whole state vector (Petot or modified).
     #[inline]
-    pub fn derivatives(&self, x: &AeroState) -> AeroState {
+    pub fn derivatives(&self, x: &StateOf<T>) -> StateOf<T> {
         let (gamma1_rate, aux_rate) = self.lift_circulatory_rates(x);
         let eq = &self.equations;
-        let mut dx = AeroState::zeros();
+        let mut dx = StateOf::<T>::from_element(T::cst(0.0));
         dx[state::LIFT_CIRCULATORY] = gamma1_rate;
         dx[state::LIFT_CIRCULATORY_AUX] = aux_rate;
         let stall_states = [
@@ -193,7 +213,7 @@ impl OneraInstant {
     ///   CD = CdL + [σd b Ẇ0 + V Γd2] / V².
     /// `terms` are the Mach-only terms at this instant's Mach number, `self.mach`.
     #[inline]
-    pub fn loads(&self, cfg: &AeroConfig, x: &AeroState, terms: &mut MachTerms) -> Loads {
+    pub fn loads(&self, cfg: &AeroConfig, x: &StateOf<T>, terms: &mut MachTerms<T>) -> LoadsOf<T> {
         let k = &self.kinematics;
         let st = StallCoefficients::new(&cfg.onera, self.delta_lift, k.alpha_eff_deg);
         let load = terms.load();
@@ -221,6 +241,9 @@ impl OneraInstant {
         super::loads_from_coefficients(cfg, v, (cl, cm, cd), alpha_eff_rad, airfoil, gamma1_rate)
     }
 
+}
+
+impl OneraInstant<f64> {
     /// Modulus of the fastest eigenvalue of the (linear in x) state equations:
     /// Γ1 (Petot: λV/b; modified: roots of s² + B2(V/b)s + B3(V/b)²) and the three
     /// stall equations (roots of s² + a(V/b)s + r(V/b)²).

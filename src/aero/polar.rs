@@ -6,6 +6,7 @@
 //!
 //! The algorithm is documented in `docs/polars.md`.
 
+use super::scalar::Scalar;
 use std::fmt;
 use std::path::Path;
 
@@ -86,16 +87,21 @@ impl Pchip {
     }
 
     /// Value at `t`, clamped to the end values outside the table.
-    pub fn eval(&self, t: f64) -> f64 {
+    ///
+    /// Derivative (for a dual `t`): the cubic's on its segment; at an interior knot the
+    /// knot's slope (the interpolant is C¹ there, both sides agree); at and beyond the
+    /// table's ends 0, the derivative of the clamped side.
+    pub fn eval<T: Scalar>(&self, t: T) -> T {
         let n = self.x.len();
-        if t <= self.x[0] {
-            return self.y[0];
+        let tr = t.re();
+        if tr <= self.x[0] {
+            return T::cst(self.y[0]);
         }
-        if t >= self.x[n - 1] {
-            return self.y[n - 1];
+        if tr >= self.x[n - 1] {
+            return T::cst(self.y[n - 1]);
         }
-        let i = match self.x.binary_search_by(|p| p.partial_cmp(&t).unwrap_or(std::cmp::Ordering::Less)) {
-            Ok(i) => return self.y[i],
+        let i = match self.x.binary_search_by(|p| p.partial_cmp(&tr).unwrap_or(std::cmp::Ordering::Less)) {
+            Ok(i) => return T::linearized(self.y[i], self.slope[i], t),
             Err(i) => i - 1,
         };
         let h = self.x[i + 1] - self.x[i];
@@ -103,7 +109,7 @@ impl Pchip {
         let (y0, y1, m0, m1) = (self.y[i], self.y[i + 1], self.slope[i] * h, self.slope[i + 1] * h);
         let s2 = s * s;
         let s3 = s2 * s;
-        (2.0 * s3 - 3.0 * s2 + 1.0) * y0 + (s3 - 2.0 * s2 + s) * m0 + (-2.0 * s3 + 3.0 * s2) * y1 + (s3 - s2) * m1
+        (s3 * 2.0 - s2 * 3.0 + 1.0) * y0 + (s3 - s2 * 2.0 + s) * m0 + (s3 * (-2.0) + s2 * 3.0) * y1 + (s3 - s2) * m1
     }
 }
 
@@ -140,10 +146,10 @@ pub struct Polar {
 
 /// The deviations of the table from its linear parts at one angle.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Deviations {
-    pub delta_cz: f64,
-    pub delta_cm: f64,
-    pub delta_cd: f64,
+pub struct Deviations<T = f64> {
+    pub delta_cz: T,
+    pub delta_cm: T,
+    pub delta_cd: T,
     /// true when the angle was outside the table and clamped to its end.
     pub clamped: bool,
 }
@@ -244,23 +250,23 @@ impl Polar {
     }
 
     /// Table values (cl, cd, cm) at `alpha_deg`, clamped to the table's range.
-    pub fn coefficients(&self, alpha_deg: f64) -> (f64, f64, f64) {
+    pub fn coefficients<T: Scalar>(&self, alpha_deg: T) -> (T, T, T) {
         (self.cl_interp.eval(alpha_deg), self.cd_interp.eval(alpha_deg), self.cm_interp.eval(alpha_deg))
     }
 
     /// The linear parts at `alpha_deg`: (CzL, CdL, CmL).
-    pub fn linear_at(&self, alpha_deg: f64) -> (f64, f64, f64) {
+    pub fn linear_at<T: Scalar>(&self, alpha_deg: T) -> (T, T, T) {
         let l = &self.linear;
         let d = alpha_deg - l.zero_lift_deg;
-        (l.lift_slope_per_deg * d, l.cd0, l.cm0 + l.cm_slope_per_deg * d)
+        (d * l.lift_slope_per_deg, T::cst(l.cd0), d * l.cm_slope_per_deg + l.cm0)
     }
 
     /// ΔCz, ΔCm, ΔCd = linear − table at `alpha_deg`, everywhere (inside the attached
     /// range they are the fit's residuals, within the tolerance): continuous in α, so the
     /// quasi-static limit reproduces the table exactly.
-    pub fn deviations(&self, alpha_deg: f64) -> Deviations {
+    pub fn deviations<T: Scalar>(&self, alpha_deg: T) -> Deviations<T> {
         let n = self.alpha_deg.len();
-        let clamped = alpha_deg < self.alpha_deg[0] || alpha_deg > self.alpha_deg[n - 1];
+        let clamped = alpha_deg.re() < self.alpha_deg[0] || alpha_deg.re() > self.alpha_deg[n - 1];
         let (czl, cdl, cml) = self.linear_at(alpha_deg);
         let (cl, cd, cm) = self.coefficients(alpha_deg);
         Deviations { delta_cz: czl - cl, delta_cm: cml - cm, delta_cd: cdl - cd, clamped }
