@@ -120,7 +120,7 @@ fn compare_with_differences(cfg: &AeroConfig, m: &Motion, x: &AeroState, label: 
             plus[col] += h;
             minus[col] -= h;
             let (fp, fm) = (f64_values(cfg, &plus), f64_values(cfg, &minus));
-            std::array::from_fn::<f64, 16, _>(|row| (fp[row] - fm[row]) / ((plus[col] - minus[col])))
+            std::array::from_fn::<f64, 16, _>(|row| (fp[row] - fm[row]) / (plus[col] - minus[col]))
         };
         let (d1, d2) = (difference(h), difference(0.5 * h));
         for row in 0..16 {
