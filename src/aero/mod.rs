@@ -325,7 +325,7 @@ impl AeroConfig {
     }
 
     /// [`AeroConfig::at_motion`] in any [`Scalar`] (the Mach-only terms computed fresh).
-    #[inline]
+    #[inline(always)]
     pub fn at_motion_of<T: Scalar>(&self, m: &MotionOf<T>) -> AeroInstant<'_, T> {
         match self.model {
             ModelKind::QuasiSteady => AeroInstant { config: self, motion: *m, onera: None },
