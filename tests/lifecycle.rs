@@ -104,7 +104,8 @@ fn full_lifecycle_of_every_model_with_states_and_errors() {
         assert_eq!(host.step(host.time(), 1e9), fmi2Error, "past stopTime");
         // SAFETY: host.c() is live; every array is empty (n = 0), so never read.
         unsafe {
-            assert_eq!(fmi2GetDirectionalDerivative(host.c(), null(), 0, null(), 0, null(), null_mut()), fmi2Error);
+            // FMI 2.0 §2.1.9: directional derivatives are provided; n = 0 asks for nothing.
+            assert_eq!(fmi2GetDirectionalDerivative(host.c(), null(), 0, null(), 0, null(), null_mut()), fmi2OK);
             assert_eq!(fmi2GetRealOutputDerivatives(host.c(), null(), 0, null(), null_mut()), fmi2Error);
         }
         let mut status = fmi2OK;

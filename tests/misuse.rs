@@ -343,6 +343,7 @@ fn every_pointer_argument_null() {
         host.ok(host.get_fmu_state(&mut own), "own state");
         let bytes = host.serialize_state(own);
         let (mut x, mut i, mut p) = (0.0, 0, null::<std::os::raw::c_char>());
+        let mut y = 0.0;
         let one = 1;
         let cat = c("logAll");
         let cats_with_null = [cat.as_ptr(), null()];
@@ -392,7 +393,10 @@ fn every_pointer_argument_null() {
             ("fmi2GetBooleanStatus", "value", fmi2GetBooleanStatus(c_, FMI2_TERMINATED, null_mut())),
             ("fmi2GetIntegerStatus", "Integer status", fmi2GetIntegerStatus(c_, 0, null_mut())),
             ("fmi2GetStringStatus", "fmi2PendingStatus", fmi2GetStringStatus(c_, FMI2_PENDING_STATUS, null_mut())),
-            ("fmi2GetDirectionalDerivative", "directional", fmi2GetDirectionalDerivative(c_, null(), 1, null(), 1, null(), null_mut())),
+            ("fmi2GetDirectionalDerivative", "vUnknown_ref", fmi2GetDirectionalDerivative(c_, null(), 1, &input, 1, &x, &mut y)),
+            ("fmi2GetDirectionalDerivative", "vKnown_ref", fmi2GetDirectionalDerivative(c_, &input, 1, null(), 1, &x, &mut y)),
+            ("fmi2GetDirectionalDerivative", "dvKnown", fmi2GetDirectionalDerivative(c_, &input, 1, &input, 1, null(), &mut y)),
+            ("fmi2GetDirectionalDerivative", "dvUnknown", fmi2GetDirectionalDerivative(c_, &input, 1, &input, 1, &x, null_mut())),
             ("fmi2GetRealOutputDerivatives", "output derivatives", fmi2GetRealOutputDerivatives(c_, null(), 1, null(), null_mut())),
         ] };
         let msgs = host.messages();

@@ -17,7 +17,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>
+    providesDirectionalDerivative="true"/>
   <CoSimulation
     modelIdentifier="AirfoilSection"
     needsExecutionTool="false"
@@ -29,7 +29,7 @@
     canNotUseMemoryManagementFunctions="true"
     canGetAndSetFMUstate="true"
     canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>
+    providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="1"><BaseUnit/></Unit>
     <Unit name="kg"><BaseUnit kg="1"/></Unit>

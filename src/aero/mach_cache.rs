@@ -15,26 +15,29 @@
 
 use super::airfoil::{StallDeltas, StallMachTerms, StaticAirfoil};
 use super::coefficients::{LoadCoefficients, MachFactors, StateCoefficients};
+use super::scalar::Scalar;
 use super::{AeroConfig, AirfoilKind, StallBranch};
 use crate::aero::polar::Polar;
 use std::sync::Arc;
 
-/// The terms of one Mach number for one airfoil.
+/// The terms of one Mach number for one airfoil. `T = f64`: values (what the memo
+/// holds); a dual `T` carries the derivatives of every term along that of the Mach number
+/// (built fresh, never memoized: see `derivatives.rs`).
 #[derive(Clone, Debug)]
-pub struct MachTerms {
-    pub factors: MachFactors,
-    pub airfoil: StaticAirfoil,
-    pub state: StateCoefficients,
+pub struct MachTerms<T = f64> {
+    pub factors: MachFactors<T>,
+    pub airfoil: StaticAirfoil<T>,
+    pub state: StateCoefficients<T>,
     /// Eqs. A4, A6 factors (NACA 0012), computed at the first stalled instant.
-    stall: Option<StallMachTerms>,
+    stall: Option<StallMachTerms<T>>,
     /// Eqs. 1, 4 coefficients, computed at the first load evaluation.
-    load: Option<LoadCoefficients>,
+    load: Option<LoadCoefficients<T>>,
 }
 
-impl MachTerms {
+impl<T: Scalar> MachTerms<T> {
     /// The terms of `cfg`'s airfoil at Mach number `mach`; stall and load terms deferred.
     #[inline]
-    pub fn new(cfg: &AeroConfig, mach: f64) -> Self {
+    pub fn new(cfg: &AeroConfig, mach: T) -> Self {
         let factors = MachFactors::new(mach);
         Self {
             factors,
@@ -48,7 +51,7 @@ impl MachTerms {
     /// ΔCz, ΔCm, ΔCd at effective angle `alpha_deg`: the table's deviations, or
     /// Appendix I's deltas (see [`StaticAirfoil::stall_deltas`]).
     #[inline(always)]
-    pub fn stall_deltas(&mut self, cfg: &AeroConfig, alpha_deg: f64) -> StallDeltas {
+    pub fn stall_deltas(&mut self, cfg: &AeroConfig, alpha_deg: T) -> StallDeltas<T> {
         self.stall_deltas_in(cfg, alpha_deg, StallBranch::Natural)
     }
 
@@ -56,7 +59,7 @@ impl MachTerms {
     /// branch of `alpha_deg` itself (`Natural`), or the one frozen at the last event of
     /// Model Exchange. A table's deviations have no switch and ignore `branch`.
     #[inline(always)]
-    pub fn stall_deltas_in(&mut self, cfg: &AeroConfig, alpha_deg: f64, branch: StallBranch) -> StallDeltas {
+    pub fn stall_deltas_in(&mut self, cfg: &AeroConfig, alpha_deg: T, branch: StallBranch) -> StallDeltas<T> {
         match (cfg.airfoil, cfg.polar.as_deref()) {
             (AirfoilKind::Table, Some(polar)) => {
                 let d = polar.deviations(alpha_deg);
@@ -66,11 +69,11 @@ impl MachTerms {
                 let stalled = match branch {
                     StallBranch::Natural => self.airfoil.is_stalled_naca0012(alpha_deg),
                     StallBranch::Frozen { stalled } => {
-                        stalled && self.airfoil.kind == AirfoilKind::Naca0012 && !alpha_deg.is_nan()
+                        stalled && self.airfoil.kind == AirfoilKind::Naca0012 && !alpha_deg.re().is_nan()
                     }
                 };
                 if !stalled {
-                    return StallDeltas::default();
+                    return StallDeltas::zero();
                 }
                 let mach = self.factors.mach;
                 let t = *self.stall.get_or_insert_with(|| StallMachTerms::at_mach(mach));
@@ -84,7 +87,7 @@ impl MachTerms {
 
     /// The load coefficients of Eqs. 1, 4 at this Mach number.
     #[inline]
-    pub fn load(&mut self) -> LoadCoefficients {
+    pub fn load(&mut self) -> LoadCoefficients<T> {
         let factors = self.factors;
         *self.load.get_or_insert_with(|| LoadCoefficients::from_factors(&factors))
     }

@@ -980,6 +980,79 @@ impl Model for DynamicStall {
         Ok(())
     }
 
+    /// Exact, by forward-mode AD through the same aerodynamics ([`AeroConfig::directional_in`],
+    /// one dual pass). Model Exchange: ∂(derivatives, outputs)/∂(states, inputs) at the present
+    /// inputs and states, on the branch frozen at the last event. Co-Simulation:
+    /// ∂outputs/∂inputs of the outputs computed from the inputs set at the present communication
+    /// point, the states held — with `rates` = differentiate the rates are the differentiator's
+    /// (affine in the newest samples), so a pitch seed moves the pitch rate and acceleration too
+    /// and the rate inputs, being ignored, have no effect.
+    fn directional_derivative(&mut self, unknowns: &[usize], knowns: &[usize], seed: &[f64], out: &mut [f64]) -> ModelResult<()> {
+        use crate::aero::derivatives::{INPUT_NAMES, OUTPUT_NAMES};
+        let name = |i: usize| DESCRIPTION.variables[i].name;
+        let input_slot = |i: usize| INPUT_NAMES.iter().position(|n| *n == name(i));
+        let state_slot = |i: usize| DESCRIPTION.states.iter().position(|&s| s == i);
+        let mut du = [0.0; 8];
+        let mut dx = AeroState::zeros();
+        for (&j, &s) in knowns.iter().zip(seed) {
+            match (input_slot(j), state_slot(j)) {
+                (Some(k), _) => du[k] += s,
+                (None, Some(k)) if self.model_exchange => dx[k] += s,
+                (None, Some(_)) => {
+                    return Err(ModelError(format!(
+                        "{}: an aerodynamic state is not a known variable of a Co-Simulation directional \
+                         derivative (the knowns are the inputs)",
+                        name(j)
+                    )))
+                }
+                _ => {
+                    return Err(ModelError(format!(
+                        "{}: not a known variable of a directional derivative (the inputs{})",
+                        name(j),
+                        if self.model_exchange { " and the continuous states" } else { "" }
+                    )))
+                }
+            }
+        }
+        let (m, dm) = if self.model_exchange || self.rates == RatesMode::Inputs {
+            (if self.model_exchange { self.inputs } else { self.step_motion(self.now()).at(0.0) }, Motion::from_array(du))
+        } else {
+            // rates = differentiate: the motion now is affine in the samples of pitch, plunge,
+            // velocity (the history fixed), so the difference of two evaluations a unit apart
+            // along the seed is its exact derivative (to rounding).
+            let base = self.step_motion(self.now()).at(0.0);
+            let scale = [du[0], du[3], du[6]].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let mut dm = Motion::default();
+            if scale > 0.0 {
+                let saved = self.inputs;
+                self.inputs.pitch_rad += du[0] / scale;
+                self.inputs.plunge_m += du[3] / scale;
+                self.inputs.velocity_mps += du[6] / scale;
+                let moved = self.step_motion(self.now()).at(0.0);
+                self.inputs = saved;
+                let (b, mv) = (base.to_array(), moved.to_array());
+                dm = Motion::from_array(std::array::from_fn(|k| (mv[k] - b[k]) * scale));
+            }
+            (base, dm)
+        };
+        self.config.check_motion(&m)?;
+        let (dxdot, dy) = self.config.directional_in(&m, &self.states, &dm, &dx, self.branch());
+        for (slot, &i) in out.iter_mut().zip(unknowns) {
+            *slot = if let Some(k) = OUTPUT_NAMES.iter().position(|n| *n == name(i)) {
+                dy[k]
+            } else if let (true, Some(k)) = (self.model_exchange, DESCRIPTION.derivatives.iter().position(|&d| d == i)) {
+                dxdot[k]
+            } else {
+                return Err(ModelError(format!(
+                    "{}: not an unknown of a directional derivative (the Real outputs{})",
+                    name(i),
+                    if self.model_exchange { " and the states' derivatives" } else { "" }
+                )));
+            };
+        }
+        Ok(())
+    }
+
     fn event_indicators(&mut self, z: &mut [f64]) -> ModelResult<()> {
         if let Some(z0) = z.first_mut() {
             *z0 = self.current_stall_margin_deg()?;

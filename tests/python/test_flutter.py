@@ -31,20 +31,6 @@ from dynstall.paths import FMU_DIR
 
 from conftest import REPO, entry_point
 
-def _provides_directional_derivatives() -> bool:
-    from fmpy import read_model_description
-
-    try:
-        return all(read_model_description(str(FMU_DIR / f"{name}.fmu")).modelExchange.providesDirectionalDerivative
-                   for name in ("DynamicStall", "AirfoilSection"))
-    except Exception:
-        return False
-
-
-#: The tool linearizes with fmi2GetDirectionalDerivative only; until both packaged FMUs declare
-#: it (issue 12, item 3) the tests that run it are skipped, saying why.
-needs_dd = pytest.mark.skipif(not _provides_directional_derivatives(),
-                              reason="the packaged FMUs do not declare providesDirectionalDerivative yet")
 ENV = {k: v for k, v in os.environ.items() if k not in ("DYNSTALL_PROG", "DYNSTALL_CHECK_ONLY")}
 RHO = 1.225
 
@@ -112,7 +98,6 @@ def test_section_defaults_are_the_papers():
         (7.95, 0.115, 4396.0, 734.2, 0.209)
 
 
-@needs_dd
 @pytest.mark.parametrize("cg_offset", [0.0, 0.03, 0.05, 0.10, -0.04])
 def test_quasi_steady_eigenvalues_equal_the_closed_form(cg_offset):
     """The tool's eigenvalues (FMU Jacobians, exact added-mass loop) are the roots of the
@@ -134,7 +119,6 @@ def test_quasi_steady_eigenvalues_equal_the_closed_form(cg_offset):
             assert np.allclose(poly, ref, rtol=1e-8, atol=1e-8 * np.abs(ref).max()), (V, poly, ref)
 
 
-@needs_dd
 @pytest.mark.parametrize("cg_offset", [0.0, 0.03, 0.05, 0.10])
 def test_quasi_steady_flutter_speed_is_the_hurwitz_root(cg_offset):
     """Bisection on the FMU eigenvalues against the root of the Hurwitz determinant: within the
@@ -191,7 +175,6 @@ def modified_5():
     return fl.analyse("modified", 0.05, speeds=list(np.arange(5.0, 325.0 + 1e-9, 5.0)))
 
 
-@needs_dd
 @pytest.mark.parametrize("factor", [0.97, 1.03])
 def test_time_simulation_decays_below_and_grows_above(modified_5, factor):
     """Modified model, cg 5 %: 3 s of co-simulation from a 1 mrad twist at 0.97 and 1.03 V_f.
@@ -214,7 +197,6 @@ def test_time_simulation_decays_below_and_grows_above(modified_5, factor):
 # --------------------------------------------------------------------------- JSON and plot
 
 
-@needs_dd
 def test_json_document_and_plot(tmp_path):
     assert fl.main(["--model", "petot", "--cg-offset", "0.05", "--speeds", "10:300:10",
                     "--set", "twist_damping=0.1", "--out", str(tmp_path)]) == 0
@@ -243,7 +225,6 @@ def test_json_document_and_plot(tmp_path):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
 
 
-@needs_dd
 def test_no_flutter_in_the_range_is_null(tmp_path):
     assert fl.main(["--model", "quasi_steady", "--speeds", "5:325:20", "--out", str(tmp_path), "--no-plot"]) == 0
     doc = json.loads((tmp_path / "flutter.json").read_text())
@@ -251,7 +232,6 @@ def test_no_flutter_in_the_range_is_null(tmp_path):
     assert not (tmp_path / "flutter.png").exists()
 
 
-@needs_dd
 def test_jacobians_come_from_directional_derivatives():
     """Both FMUs declare fmi2GetDirectionalDerivative, and the section's Jacobian from it is
     Eq. 24's state matrix: [ḧ, ϕ̈] = −M⁻¹K [h, ϕ] + M⁻¹ [−L, M]."""
@@ -296,7 +276,6 @@ def test_bad_arguments_one_line_exit_2(args, words):
         assert w in lines[0], (w, lines[0])
 
 
-@needs_dd
 def test_a_value_the_fmu_refuses_is_a_bad_argument(tmp_path):
     """mass = 0 passes the name and type check; AirfoilSection refuses it: still exit 2, one line."""
     p = run([entry_point("dynstall-flutter"), "--set", "mass=0", "--speeds", "5:50:5", "--out", str(tmp_path)])

@@ -281,7 +281,7 @@ def test_model_description_declares_model_exchange_and_fmpy_validate_is_clean():
         md = read_model_description(str(path), validate=True)
         assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier
         assert md.numberOfContinuousStates == nx and md.numberOfEventIndicators == nz
-        assert not md.modelExchange.providesDirectionalDerivative
+        assert md.modelExchange.providesDirectionalDerivative and md.coSimulation.providesDirectionalDerivative
         for u in md.derivatives:
             assert u.variable.derivative is not None
         r = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(path)], capture_output=True, text=True)
