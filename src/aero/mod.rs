@@ -296,6 +296,14 @@ impl AeroConfig {
         if self.model == ModelKind::QuasiSteady {
             return AeroState::zeros();
         }
+        self.onera_derivatives(m, x)
+    }
+
+    /// [`AeroConfig::derivatives`] of the ONERA models, out of line: `at_motion_of` is
+    /// inlined here (only what dx/dt needs is computed), and the quasi-steady test above
+    /// stays small enough to be inlined into its callers.
+    #[inline(never)]
+    fn onera_derivatives(&self, m: &Motion, x: &AeroState) -> AeroState {
         self.at_motion(m).derivatives(x)
     }
 
