@@ -1,8 +1,9 @@
 """Merges the benchmark results of scripts/bench into one table and one JSON file.
 
 Reads, from --dir (default out/bench): core.json (cargo bench --bench core), cabi.json
-(bench_cabi), fmpy.json (bench_fmpy.py) and callgrind/*.out with their .txt (valgrind
---tool=callgrind of bench_cabi's loop). Prints the table (medians, min–max, targets) and
+(bench_cabi), fmpy.json (bench_fmpy.py), callgrind/*.out with their .txt (valgrind
+--tool=callgrind of bench_cabi's loop) and callgrind-calls/*.out with their .txt (bench_cabi
+--callgrind-calls: the Model Exchange and directional-derivative calls). Prints the table (medians, min–max, targets) and
 writes bench.json plus a dated copy. Needs only the standard library and callgrind_annotate.
 --quick records that the samples come from scripts/bench --quick (a short pass that checks
 that everything runs; its figures are not for comparison): "quick": true in bench.json.
@@ -42,6 +43,12 @@ ORDER = [
     "rk4_substep", "rk4_substep_frozen", "rk4_substep_chained", "derivatives", "loads", "fastest_rate_per_s", "check_motion", "model_step",
     "cabi_step", "do_step_alone", "cabi_step_differentiate", "callgrind_ir_per_step",
     "callgrind_ir_do_step", "callgrind_ir_set_real", "callgrind_ir_get_real",
+    "me_get_derivatives", "ratio_me_get_derivatives", "callgrind_ir_me_get_derivatives",
+    "callgrind_ir_me_get_derivatives_alone", "callgrind_ir_me_set_real", "callgrind_ir_me_set_continuous_states",
+    "ir_ratio_me_get_derivatives",
+    "dd_cs_feedthrough", "ratio_dd_cs_feedthrough", "callgrind_ir_dd_cs_feedthrough", "ir_ratio_dd_cs_feedthrough",
+    "dd_me_column", "ratio_dd_me_column", "callgrind_ir_dd_me_column", "ir_ratio_dd_me_column",
+    "cabi_step_beside_me",
     "fmpy_loop", "fmpy_loop_cpu", "fmpy_simulate", "fmu_share_of_fmpy_loop", "fmu_share_of_fmpy_simulate",
     "instantiate_free", "instantiate_init_free", "heap_per_instance", "heap_per_instance_stepped",
     "rss_per_instance", "parallel_sequential", "parallel_threads", "parallel_speedup",
@@ -97,6 +104,46 @@ def callgrind_rows(directory):
     return rows
 
 
+# bench_cabi --callgrind-calls: the loop of each row and what is inside it.
+CALL_LOOPS = ("me_get_derivatives", "dd_cs_feedthrough", "dd_me_column")
+ME_FUNCTIONS = (("fmi2GetDerivatives", "me_get_derivatives_alone"), ("fmi2SetReal", "me_set_real"),
+                ("fmi2SetContinuousStates", "me_set_continuous_states"))
+
+
+def callgrind_call_rows(directory):
+    """Instructions per Model Exchange / directional-derivative call (bench_cabi --callgrind-calls)."""
+    rows = []
+    for out in sorted(glob.glob(os.path.join(directory, "callgrind-calls", "*.out"))):
+        model, case = pathlib.Path(out).stem.split(".", 1)
+        log = pathlib.Path(out).with_suffix(".txt").read_text()
+        calls = {m.group(1): int(m.group(2)) for m in re.finditer(r"^calls (\w+) (\d+)", log, re.M)}
+        text = subprocess.run(["callgrind_annotate", "--inclusive=yes", out], capture_output=True,
+                              text=True, check=True).stdout
+        inclusive = {}
+        for line in text.splitlines():
+            mm = re.match(r"^\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(.*)$", line)
+            if not mm:
+                continue
+            ir, name = int(mm.group(1).replace(",", "")), mm.group(2)
+            m = re.search(r"callgrind_call_(\w+)( \[|$)", name)
+            if m:
+                inclusive[m.group(1)] = max(inclusive.get(m.group(1), 0), ir)
+            for fn, _ in ME_FUNCTIONS:
+                if re.search(r":%s( \[|$)" % fn, name):
+                    inclusive[fn] = max(inclusive.get(fn, 0), ir)
+        base = {"suite": "callgrind", "model": model, "case": case, "unit": "Ir", "per": "call"}
+        for loop in CALL_LOOPS:
+            if loop in inclusive and calls.get(loop):
+                rows.append(dict(base, name=f"callgrind_ir_{loop}", samples=[inclusive[loop] / calls[loop]],
+                                 note=f"instructions per call of bench_cabi's {loop} loop ({calls[loop]} calls)"))
+        n = calls.get("me_get_derivatives")
+        for fn, key in ME_FUNCTIONS:
+            if n and fn in inclusive:
+                rows.append(dict(base, name=f"callgrind_ir_{key}", samples=[inclusive[fn] / n],
+                                 note=f"inclusive in {fn}, per me_get_derivatives call"))
+    return rows
+
+
 def derived_rows(rows):
     """fmi2DoStep alone (time × its share of the instructions) and the FMU's share of fmpy."""
     by = {(r["suite"], r["name"], r["model"], r["case"]): r for r in rows}
@@ -111,6 +158,14 @@ def derived_rows(rows):
             out.append({"suite": "derived", "name": "do_step_alone", "model": model, "case": case,
                         "unit": "ns", "per": "step", "samples": [x * share for x in r["samples"]],
                         "note": f"cabi_step × fmi2DoStep's share of its instructions ({share:.0%})"})
+    for (suite, name, model, case), r in list(by.items()):
+        step = by.get(("callgrind", "callgrind_ir_per_step", model, case))
+        if suite != "callgrind" or name.removeprefix("callgrind_ir_") not in CALL_LOOPS or not step:
+            continue
+        loop = name.removeprefix("callgrind_ir_")
+        out.append({"suite": "derived", "name": f"ir_ratio_{loop}", "model": model, "case": case,
+                    "unit": "x", "per": "step Ir", "samples": [r["samples"][0] / step["samples"][0]],
+                    "note": f"{name} / callgrind_ir_per_step (instructions of a cabi_step)"})
     cabi = by.get(("cabi", "cabi_step", "modified", "deep_stall"))
     if cabi:
         fmu_ns = statistics.median(cabi["samples"])
@@ -144,6 +199,7 @@ def main(argv=None) -> int:
         p.bad("--dir", f"{d}: no such folder (scripts/bench writes it)")
     rows = load(os.path.join(d, "core.json")) + load(os.path.join(d, "cabi.json")) + load(os.path.join(d, "fmpy.json"))
     rows += callgrind_rows(d)
+    rows += callgrind_call_rows(d)
     rows += derived_rows(rows)
     order = {n: i for i, n in enumerate(ORDER)}
     model_order = {"quasi_steady": 0, "petot": 1, "modified": 2}

@@ -9,6 +9,7 @@
 //! ```text
 //! bench_cabi [--fmu PATH]... [--repeats N] [--sample-ms MS] [--json FILE] [--quick]
 //! bench_cabi --callgrind-steps N [--model M] [--case C] [--rates R] [--fmu PATH]
+//! bench_cabi --callgrind-calls N [--model M] [--case C] [--fmu PATH]
 //! ```
 //! `--fmu` is a `.fmu` (unzipped under `target/bench/`), an unzipped FMU folder, or a
 //! `.so` (with `--model-description XML`, default
@@ -17,6 +18,11 @@
 //! samples are interleaved in one run, and the JSON rows carry each one's label.
 //! `--callgrind-steps` runs only the stepping loop (`callgrind_loop`, for
 //! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*callgrind_loop*'`).
+//! Model Exchange (issue 12): `me_get_derivatives` (fmi2SetReal of the 8 inputs +
+//! fmi2SetContinuousStates + fmi2GetDerivatives, inputs and states of the case's trajectory),
+//! `dd_cs_feedthrough` and `dd_me_column` (one fmi2GetDirectionalDerivative each), with
+//! `cabi_step` timed in the same repeats and the ratios; `--callgrind-calls` runs only their
+//! loops (`callgrind_call_*`, for `--toggle-collect='*callgrind_call_*'`).
 //! `bench_cabi --help` lists every option with its default and unit.
 //!
 //! `unsafe` is confined to the calls across the C ABI (dlopen/dlsym, the FMU's functions,
@@ -29,8 +35,9 @@ use std::time::{Duration, Instant};
 
 use clap::Parser;
 use dynamic_stall::fmi2::types::{
-    fmi2Boolean, fmi2CallbackFunctions, fmi2Component, fmi2ComponentEnvironment, fmi2Integer, fmi2Real, fmi2Status,
-    fmi2String, fmi2ValueReference, FMI2_CO_SIMULATION, FMI2_FALSE, FMI2_TRUE,
+    fmi2Boolean, fmi2CallbackFunctions, fmi2Component, fmi2ComponentEnvironment, fmi2Byte, fmi2EventInfo, fmi2FMUstate,
+    fmi2Integer, fmi2Real, fmi2Status, fmi2String, fmi2ValueReference, FMI2_CO_SIMULATION, FMI2_FALSE,
+    FMI2_MODEL_EXCHANGE, FMI2_TRUE,
 };
 use dynamic_stall_tools::cli::{self, count, ModelName, RatesName};
 
@@ -119,6 +126,62 @@ struct Api {
     do_step: unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status,
 }
 
+/// The Model Exchange, FMU-state and directional-derivative functions (issue 12): absent from
+/// older builds, so that `--fmu old.so --fmu new.so` still compares their steps.
+#[derive(Clone, Copy)]
+struct MeApi {
+    get_fmu_state: unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status,
+    set_fmu_state: unsafe extern "C" fn(fmi2Component, fmi2FMUstate) -> fmi2Status,
+    free_fmu_state: unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status,
+    serialized_fmu_state_size: unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut usize) -> fmi2Status,
+    serialize_fmu_state: unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut fmi2Byte, usize) -> fmi2Status,
+    de_serialize_fmu_state: unsafe extern "C" fn(fmi2Component, *const fmi2Byte, usize, *mut fmi2FMUstate) -> fmi2Status,
+    new_discrete_states: unsafe extern "C" fn(fmi2Component, *mut fmi2EventInfo) -> fmi2Status,
+    enter_continuous_time_mode: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    set_continuous_states: unsafe extern "C" fn(fmi2Component, *const fmi2Real, usize) -> fmi2Status,
+    get_derivatives: unsafe extern "C" fn(fmi2Component, *mut fmi2Real, usize) -> fmi2Status,
+    get_event_indicators: unsafe extern "C" fn(fmi2Component, *mut fmi2Real, usize) -> fmi2Status,
+    get_directional_derivative: unsafe extern "C" fn(
+        fmi2Component,
+        *const fmi2ValueReference,
+        usize,
+        *const fmi2ValueReference,
+        usize,
+        *const fmi2Real,
+        *mut fmi2Real,
+    ) -> fmi2Status,
+}
+
+/// Model Exchange as the model description declares it: the 8 continuous states and their
+/// derivatives (value references, in the order of `ModelStructure/Derivatives`).
+struct Me {
+    api: MeApi,
+    states: [fmi2ValueReference; 8],
+    derivatives: [fmi2ValueReference; 8],
+}
+
+/// The names of DynamicStall's continuous states and of their derivatives (docs/model-exchange.md).
+const STATE_NAMES: [&str; 8] = [
+    "lift_circulatory_state",
+    "lift_circulatory_aux",
+    "lift_stall_state",
+    "lift_stall_rate",
+    "moment_stall_state",
+    "moment_stall_rate",
+    "drag_stall_state",
+    "drag_stall_rate",
+];
+const DERIVATIVE_NAMES: [&str; 8] = [
+    "lift_circulatory_rate",
+    "der(lift_circulatory_aux)",
+    "lift_stall_rate",
+    "der(lift_stall_rate)",
+    "moment_stall_rate",
+    "der(moment_stall_rate)",
+    "drag_stall_rate",
+    "der(drag_stall_rate)",
+];
+
 /// fmi2Type: the `fmuType` argument of fmi2Instantiate (an int-sized C enum; the
 /// values are `FMI2_MODEL_EXCHANGE`, `FMI2_CO_SIMULATION` of the FMU crate's types).
 #[allow(non_camel_case_types)] // the name of the FMI 2.0 header
@@ -131,6 +194,8 @@ struct Fmu {
     guid: CString,
     resource_uri: Option<CString>,
     vr: Vrs,
+    /// None when the model description has no `<ModelExchange>` or the binary lacks its functions.
+    me: Option<Me>,
 }
 
 /// The value references the benchmark uses, looked up by name in the model description.
@@ -206,15 +271,20 @@ fn unzip(fmu: &Path) -> PathBuf {
 }
 
 fn dlsym<T: Copy>(lib: *mut c_void, name: &str, path: &Path) -> T {
+    dlsym_opt(lib, name).unwrap_or_else(|| fail(format!("{}: no symbol {name}", path.display())))
+}
+
+/// The symbol `name` as a function pointer of type T, or None if the library lacks it.
+fn dlsym_opt<T: Copy>(lib: *mut c_void, name: &str) -> Option<T> {
     let c = CString::new(name).unwrap();
     // SAFETY: lib is a handle from dlopen; the symbol is looked up by its C name.
     let p = unsafe { libc::dlsym(lib, c.as_ptr()) };
     if p.is_null() {
-        fail(format!("{}: no symbol {name}", path.display()));
+        return None;
     }
     assert_eq!(std::mem::size_of::<T>(), std::mem::size_of::<*mut c_void>());
     // SAFETY: T is the function pointer type of the FMI 2.0 function of that name.
-    unsafe { std::mem::transmute_copy(&p) }
+    Some(unsafe { std::mem::transmute_copy(&p) })
 }
 
 fn load(path: &Path, model_description: Option<&Path>, label: String) -> Fmu {
@@ -264,11 +334,40 @@ fn load(path: &Path, model_description: Option<&Path>, label: String) -> Fmu {
         get_integer: dlsym(lib, "fmi2GetInteger", &so),
         do_step: dlsym(lib, "fmi2DoStep", &so),
     };
+    let me_api = || {
+        Some(MeApi {
+            get_fmu_state: dlsym_opt(lib, "fmi2GetFMUstate")?,
+            set_fmu_state: dlsym_opt(lib, "fmi2SetFMUstate")?,
+            free_fmu_state: dlsym_opt(lib, "fmi2FreeFMUstate")?,
+            serialized_fmu_state_size: dlsym_opt(lib, "fmi2SerializedFMUstateSize")?,
+            serialize_fmu_state: dlsym_opt(lib, "fmi2SerializeFMUstate")?,
+            de_serialize_fmu_state: dlsym_opt(lib, "fmi2DeSerializeFMUstate")?,
+            new_discrete_states: dlsym_opt(lib, "fmi2NewDiscreteStates")?,
+            enter_continuous_time_mode: dlsym_opt(lib, "fmi2EnterContinuousTimeMode")?,
+            set_continuous_states: dlsym_opt(lib, "fmi2SetContinuousStates")?,
+            get_derivatives: dlsym_opt(lib, "fmi2GetDerivatives")?,
+            get_event_indicators: dlsym_opt(lib, "fmi2GetEventIndicators")?,
+            get_directional_derivative: dlsym_opt(lib, "fmi2GetDirectionalDerivative")?,
+        })
+    };
+    let find = |name: &str| vars.iter().find(|(n, _)| n == name).map(|&(_, v)| v);
+    let me = if start_tags(&xml, "ModelExchange").is_empty() {
+        None
+    } else {
+        (|| {
+            let states: Vec<_> = STATE_NAMES.iter().map(|n| find(n)).collect::<Option<_>>()?;
+            let derivatives: Vec<_> = DERIVATIVE_NAMES.iter().map(|n| find(n)).collect::<Option<_>>()?;
+            Some(Me { api: me_api()?, states: states.try_into().ok()?, derivatives: derivatives.try_into().ok()? })
+        })()
+    };
+    if me.is_none() {
+        eprintln!("bench_cabi: {label}: no Model Exchange (or not its 8 states); the ME and directional-derivative rows are left out");
+    }
     let resource_uri = resources.filter(|r| r.is_dir()).and_then(|r| std::fs::canonicalize(r).ok()).map(|r| {
         CString::new(format!("file://{}", r.display())).unwrap()
     });
     eprintln!("bench_cabi: {label}: {}", so.display());
-    Fmu { label, api, guid: CString::new(guid).unwrap(), resource_uri, vr: vrs }
+    Fmu { label, api, guid: CString::new(guid).unwrap(), resource_uri, vr: vrs, me }
 }
 
 // ------------------------------------------------------------------ the cases
@@ -341,9 +440,13 @@ unsafe impl Send for Instance<'_> {}
 
 impl<'a> Instance<'a> {
     fn instantiate(fmu: &'a Fmu, name: &CStr) -> fmi2Component {
+        Self::instantiate_as(fmu, name, FMI2_CO_SIMULATION)
+    }
+
+    fn instantiate_as(fmu: &'a Fmu, name: &CStr, fmu_type: fmi2Type) -> fmi2Component {
         let uri = fmu.resource_uri.as_ref().map_or(std::ptr::null(), |u| u.as_ptr());
         // SAFETY: valid C strings and callbacks that outlive the instance.
-        let c = unsafe { (fmu.api.instantiate)(name.as_ptr(), FMI2_CO_SIMULATION, fmu.guid.as_ptr(), uri, &CALLBACKS.0, FMI2_FALSE, FMI2_FALSE) };
+        let c = unsafe { (fmu.api.instantiate)(name.as_ptr(), fmu_type, fmu.guid.as_ptr(), uri, &CALLBACKS.0, FMI2_FALSE, FMI2_FALSE) };
         if c.is_null() {
             fail(format!("{}: fmi2Instantiate returned NULL", fmu.label));
         }
@@ -428,6 +531,300 @@ fn callgrind_loop(inst: &mut Instance, table: &[[f64; 8]], passes: usize) -> [f6
     cabi_loop(inst, table, passes)
 }
 
+// ------------------------------------------------------------------ Model Exchange and directional derivatives
+
+/// Points of a case's trajectory sampled for the directional-derivative rows (one instance
+/// each, every `TABLE_LEN / DD_POINTS` = 32 steps: spread over the cycle's phases).
+const DD_POINTS: usize = 32;
+
+/// One point of a case's trajectory: the inputs at t_k, the aerodynamic states at t_k
+/// (of the Co-Simulation instance stepping through the case) and whether the stall
+/// equations are on there (the event indicator z >= 0).
+#[derive(Clone, Copy)]
+struct Point {
+    inputs: [f64; 8],
+    states: [f64; 8],
+    stalled: bool,
+}
+
+/// The instances of the Model Exchange and directional-derivative rows of one model and case.
+struct MeSetup<'a> {
+    /// Co-Simulation, on the limit cycle: the `cabi_step` timed beside the rows.
+    cs: Instance<'a>,
+    table: Vec<[f64; 8]>,
+    points: Vec<Point>,
+    /// Model Exchange on the attached and the stalled branch (each only if a point needs it);
+    /// kept alive for `me_comps`, which point into them.
+    _me_branch: [Option<Instance<'a>>; 2],
+    /// The instance of each point's branch.
+    me_comps: Vec<fmi2Component>,
+    /// Co-Simulation instances at the `DD_POINTS` points (FMU state copied from `cs`, inputs set).
+    dd_cs: Vec<Instance<'a>>,
+    /// Model Exchange instances at the same points (branch, inputs and states of the point).
+    dd_me: Vec<Instance<'a>>,
+}
+
+/// `fail` unless `st` is fmi2OK.
+fn check(fmu: &Fmu, what: &str, st: fmi2Status) {
+    if st != FMI2_OK {
+        fail(format!("{}: {what} returned {st:?}", fmu.label));
+    }
+}
+
+impl<'a> Instance<'a> {
+    /// A Model Exchange instance in Continuous-Time Mode on the branch of `p` (`stalled` is
+    /// set from the inputs at fmi2NewDiscreteStates), with the inputs and states of `p`.
+    fn new_me(fmu: &'a Fmu, me: &Me, model: c_int, p: &Point) -> Self {
+        let c = Self::instantiate_as(fmu, c"bench-me", FMI2_MODEL_EXCHANGE);
+        let (api, vr) = (&fmu.api, &fmu.vr);
+        // SAFETY: c is a live instance; the arrays have the lengths passed; info is one fmi2EventInfo.
+        unsafe {
+            let set = [model, RATES_INPUTS];
+            check(fmu, "fmi2SetInteger", (api.set_integer)(c, [vr.model, vr.rates].as_ptr(), 2, set.as_ptr()));
+            check(fmu, "fmi2SetupExperiment", (api.setup_experiment)(c, FMI2_FALSE, 0.0, 0.0, FMI2_FALSE, 0.0));
+            check(fmu, "fmi2EnterInitializationMode", (api.enter_initialization_mode)(c));
+            check(fmu, "fmi2SetReal", (api.set_real)(c, vr.inputs.as_ptr(), 8, p.inputs.as_ptr()));
+            check(fmu, "fmi2ExitInitializationMode", (api.exit_initialization_mode)(c));
+            for _ in 0..10 {
+                let mut info = fmi2EventInfo::default();
+                check(fmu, "fmi2NewDiscreteStates", (me.api.new_discrete_states)(c, &mut info));
+                if info.new_discrete_states_needed == FMI2_FALSE {
+                    break;
+                }
+            }
+            check(fmu, "fmi2EnterContinuousTimeMode", (me.api.enter_continuous_time_mode)(c));
+            check(fmu, "fmi2SetContinuousStates", (me.api.set_continuous_states)(c, p.states.as_ptr(), 8));
+        }
+        Instance { fmu, c, time: 0.0, rates: RATES_INPUTS }
+    }
+}
+
+impl<'a> MeSetup<'a> {
+    /// Steps a Co-Simulation instance through `case` (two passes onto the limit cycle, then
+    /// one more recording each point) and builds the instances of the rows from it.
+    fn new(fmu: &'a Fmu, me: &Me, model: &str, case: Case) -> Self {
+        let code = model_code(model);
+        let table = case.table(0.0);
+        let mut cs = Instance::new(fmu, code, RATES_INPUTS);
+        cabi_loop(&mut cs, &table, 2);
+        let probe = Instance::new_me(fmu, me, code, &Point { inputs: table[0], states: [0.0; 8], stalled: false });
+        let (mut points, mut dd_cs) = (Vec::with_capacity(TABLE_LEN), Vec::new());
+        for (k, inputs) in table.iter().enumerate() {
+            let (mut states, mut z) = ([0.0; 8], [0.0; 1]);
+            // SAFETY: live instances; arrays of the lengths passed.
+            unsafe {
+                check(fmu, "fmi2GetReal(states)", (fmu.api.get_real)(cs.c, me.states.as_ptr(), 8, states.as_mut_ptr()));
+                check(fmu, "fmi2SetReal", (fmu.api.set_real)(probe.c, fmu.vr.inputs.as_ptr(), 8, inputs.as_ptr()));
+                check(fmu, "fmi2GetEventIndicators", (me.api.get_event_indicators)(probe.c, z.as_mut_ptr(), 1));
+            }
+            points.push(Point { inputs: *inputs, states, stalled: z[0] >= 0.0 });
+            if k % (TABLE_LEN / DD_POINTS) == 0 {
+                let copy = Instance::new(fmu, code, RATES_INPUTS);
+                let (mut state, mut size): (fmi2FMUstate, usize) = (std::ptr::null_mut(), 0);
+                // SAFETY: live instances; an FMU state belongs to the instance that made it and is
+                // freed by it once; the buffer has the size passed.
+                unsafe {
+                    let m = &me.api;
+                    check(fmu, "fmi2GetFMUstate", (m.get_fmu_state)(cs.c, &mut state));
+                    check(fmu, "fmi2SerializedFMUstateSize", (m.serialized_fmu_state_size)(cs.c, state, &mut size));
+                    let mut bytes = vec![0 as fmi2Byte; size];
+                    check(fmu, "fmi2SerializeFMUstate", (m.serialize_fmu_state)(cs.c, state, bytes.as_mut_ptr(), size));
+                    check(fmu, "fmi2FreeFMUstate", (m.free_fmu_state)(cs.c, &mut state));
+                    check(fmu, "fmi2DeSerializeFMUstate", (m.de_serialize_fmu_state)(copy.c, bytes.as_ptr(), size, &mut state));
+                    check(fmu, "fmi2SetFMUstate", (m.set_fmu_state)(copy.c, state));
+                    check(fmu, "fmi2FreeFMUstate", (m.free_fmu_state)(copy.c, &mut state));
+                    check(fmu, "fmi2SetReal", (fmu.api.set_real)(copy.c, fmu.vr.inputs.as_ptr(), 8, inputs.as_ptr()));
+                }
+                dd_cs.push(copy);
+            }
+            cabi_loop(&mut cs, std::slice::from_ref(inputs), 1);
+        }
+        drop(probe);
+        let me_branch: [Option<Instance>; 2] = [false, true]
+            .map(|b| points.iter().find(|p| p.stalled == b).map(|p| Instance::new_me(fmu, me, code, p)));
+        let me_comps = points.iter().map(|p| me_branch[p.stalled as usize].as_ref().unwrap().c).collect();
+        let dd_me =
+            points.iter().step_by(TABLE_LEN / DD_POINTS).map(|p| Instance::new_me(fmu, me, code, p)).collect();
+        MeSetup { cs, table, points, _me_branch: me_branch, me_comps, dd_cs, dd_me }
+    }
+
+    fn stalled_share(&self) -> f64 {
+        self.points.iter().filter(|p| p.stalled).count() as f64 / self.points.len() as f64
+    }
+}
+
+/// What a Model Exchange host does at each right-hand-side evaluation: set the 8 inputs
+/// and the 8 states, get the 8 derivatives; `passes` times over the trajectory's points,
+/// each on the instance of its branch. Kept out of line (callgrind).
+#[inline(never)]
+fn me_loop(fmu: &Fmu, me: &Me, comps: &[fmi2Component], points: &[Point], passes: usize) -> [f64; 8] {
+    let (api, mapi) = (fmu.api, me.api);
+    let inputs = fmu.vr.inputs.as_ptr();
+    let mut dx = [0.0; 8];
+    let mut status: c_int = FMI2_OK as c_int;
+    for _ in 0..passes {
+        for (&c, p) in comps.iter().zip(points) {
+            // SAFETY: live Model Exchange instances in Continuous-Time Mode; arrays of the lengths passed.
+            unsafe {
+                status |= (api.set_real)(c, inputs, 8, p.inputs.as_ptr()) as c_int;
+                status |= (mapi.set_continuous_states)(c, p.states.as_ptr(), 8) as c_int;
+                status |= (mapi.get_derivatives)(c, dx.as_mut_ptr(), 8) as c_int;
+            }
+        }
+    }
+    if status != FMI2_OK as c_int {
+        fail(format!("{}: a call in the Model Exchange loop returned status {status}", fmu.label));
+    }
+    std::hint::black_box(dx)
+}
+
+/// One fmi2GetDirectionalDerivative per instance (the unknowns w.r.t. one known, seed 1),
+/// `passes` times over `comps`. Kept out of line (callgrind).
+#[inline(never)]
+fn dd_loop(fmu: &Fmu, me: &Me, comps: &[fmi2Component], unknowns: &[fmi2ValueReference], known: fmi2ValueReference, passes: usize) -> [f64; 11] {
+    let dd = me.api.get_directional_derivative;
+    let mut out = [0.0; 11];
+    let n = unknowns.len().min(out.len());
+    let seed = [1.0];
+    let mut status: c_int = FMI2_OK as c_int;
+    for _ in 0..passes {
+        for &c in comps {
+            // SAFETY: live instances; arrays of the lengths passed (n <= 11 unknowns, one known).
+            unsafe {
+                status |= dd(c, unknowns.as_ptr(), n, &known, 1, seed.as_ptr(), out.as_mut_ptr()) as c_int;
+            }
+        }
+    }
+    if status != FMI2_OK as c_int {
+        fail(format!("{}: fmi2GetDirectionalDerivative returned status {status}", fmu.label));
+    }
+    std::hint::black_box(out)
+}
+
+/// The unknowns of the two directional-derivative rows: CS the loads CL, CM, CD; ME the
+/// 8 derivatives and CL, CM, CD. The known: pitch.
+fn dd_unknowns(fmu: &Fmu, me: &Me) -> (Vec<fmi2ValueReference>, Vec<fmi2ValueReference>, fmi2ValueReference) {
+    let cs = fmu.vr.outputs.to_vec();
+    let me_col = me.derivatives.iter().chain(&fmu.vr.outputs).copied().collect();
+    (cs, me_col, fmu.vr.inputs[0])
+}
+
+// The loops callgrind counts with --callgrind-calls (`--toggle-collect='*callgrind_call_*'`).
+#[inline(never)]
+fn callgrind_call_me_get_derivatives(fmu: &Fmu, me: &Me, s: &MeSetup, passes: usize) -> [f64; 8] {
+    me_loop(fmu, me, &s.me_comps, &s.points, passes)
+}
+
+// The two directional-derivative wrappers slice their unknowns to different lengths, so that
+// the linker cannot fold them into one symbol (identical bodies would be merged).
+#[inline(never)]
+fn callgrind_call_dd_cs_feedthrough(fmu: &Fmu, me: &Me, comps: &[fmi2Component], unknowns: &[fmi2ValueReference], known: fmi2ValueReference, passes: usize) -> [f64; 11] {
+    dd_loop(fmu, me, comps, &unknowns[..3], known, passes)
+}
+
+#[inline(never)]
+fn callgrind_call_dd_me_column(fmu: &Fmu, me: &Me, comps: &[fmi2Component], unknowns: &[fmi2ValueReference], known: fmi2ValueReference, passes: usize) -> [f64; 11] {
+    dd_loop(fmu, me, comps, &unknowns[..11], known, passes)
+}
+
+/// --callgrind-calls: the three loops, `calls` calls each (rounded up to whole passes).
+fn callgrind_calls(o: &Options, fmu: &Fmu, calls: usize) {
+    let me = fmu.me.as_ref().unwrap_or_else(|| fail(format!("{}: no Model Exchange to count", fmu.label)));
+    let s = MeSetup::new(fmu, me, &o.model, case_named(&o.case));
+    let (cs_u, me_u, known) = dd_unknowns(fmu, me);
+    let cs_comps: Vec<fmi2Component> = s.dd_cs.iter().map(|i| i.c).collect();
+    let me_comps: Vec<fmi2Component> = s.dd_me.iter().map(|i| i.c).collect();
+    // Once each outside the collection (first-call costs: lazy binding, caches).
+    me_loop(fmu, me, &s.me_comps, &s.points, 1);
+    dd_loop(fmu, me, &cs_comps, &cs_u, known, 1);
+    dd_loop(fmu, me, &me_comps, &me_u, known, 1);
+    let (p_me, p_dd) = (calls.div_ceil(TABLE_LEN), calls.div_ceil(DD_POINTS));
+    let a = callgrind_call_me_get_derivatives(fmu, me, &s, p_me);
+    let b = callgrind_call_dd_cs_feedthrough(fmu, me, &cs_comps, &cs_u, known, p_dd);
+    let c = callgrind_call_dd_me_column(fmu, me, &me_comps, &me_u, known, p_dd);
+    println!("{}: {} {} ({:.0} % of the points stalled)", fmu.label, o.model, o.case, 100.0 * s.stalled_share());
+    println!("calls me_get_derivatives {}: last derivatives {a:?}", p_me * TABLE_LEN);
+    println!("calls dd_cs_feedthrough {}: last d(CL, CM, CD)/d pitch {:?}", p_dd * DD_POINTS, &b[..3]);
+    println!("calls dd_me_column {}: last d(derivatives, CL, CM, CD)/d pitch {c:?}", p_dd * DD_POINTS);
+}
+
+/// ns per Model Exchange evaluation (set 8 inputs + set 8 states + get 8 derivatives) and per
+/// fmi2GetDirectionalDerivative call (CS: CL, CM, CD w.r.t. pitch; ME: the 8 derivatives and
+/// CL, CM, CD w.r.t. pitch), each model and case, with `cabi_step` timed in the same repeats
+/// (samples interleaved) and the ratio of each to it per repeat.
+fn bench_me(o: &Options, fmus: &[Fmu], rows: &mut Vec<Row>) {
+    for fmu in fmus {
+        let Some(me) = fmu.me.as_ref() else { continue };
+        let (cs_u, me_u, known) = dd_unknowns(fmu, me);
+        for case in CASES {
+            for (model, _) in MODELS {
+                let mut s = MeSetup::new(fmu, me, model, case);
+                let cs_comps: Vec<fmi2Component> = s.dd_cs.iter().map(|i| i.c).collect();
+                let me_comps: Vec<fmi2Component> = s.dd_me.iter().map(|i| i.c).collect();
+                let p_step = calibrate(o.sample, |p| {
+                    cabi_loop(&mut s.cs, &s.table, p);
+                });
+                let p_me = calibrate(o.sample, |p| {
+                    me_loop(fmu, me, &s.me_comps, &s.points, p);
+                });
+                let p_dcs = calibrate(o.sample, |p| {
+                    dd_loop(fmu, me, &cs_comps, &cs_u, known, p);
+                });
+                let p_dme = calibrate(o.sample, |p| {
+                    dd_loop(fmu, me, &me_comps, &me_u, known, p);
+                });
+                let mut samples = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+                for _ in 0..o.repeats {
+                    let t = thread_cpu_s();
+                    cabi_loop(&mut s.cs, &s.table, p_step);
+                    samples[0].push((thread_cpu_s() - t) * 1e9 / (p_step * TABLE_LEN) as f64);
+                    let t = thread_cpu_s();
+                    me_loop(fmu, me, &s.me_comps, &s.points, p_me);
+                    samples[1].push((thread_cpu_s() - t) * 1e9 / (p_me * TABLE_LEN) as f64);
+                    let t = thread_cpu_s();
+                    dd_loop(fmu, me, &cs_comps, &cs_u, known, p_dcs);
+                    samples[2].push((thread_cpu_s() - t) * 1e9 / (p_dcs * DD_POINTS) as f64);
+                    let t = thread_cpu_s();
+                    dd_loop(fmu, me, &me_comps, &me_u, known, p_dme);
+                    samples[3].push((thread_cpu_s() - t) * 1e9 / (p_dme * DD_POINTS) as f64);
+                }
+                let stalled = format!("{:.0} % of the points stalled", 100.0 * s.stalled_share());
+                let [step, me_s, dcs, dme] = samples;
+                let ratio = |x: &[f64]| x.iter().zip(&step).map(|(a, b)| a / b).collect::<Vec<f64>>();
+                let row = |name: &str, unit: &'static str, per: &'static str, samples: Vec<f64>, note: String| Row {
+                    name: name.into(),
+                    model: model.into(),
+                    case: case.name.into(),
+                    fmu: fmu.label.clone(),
+                    unit,
+                    per,
+                    samples,
+                    note,
+                };
+                let me_what = format!(
+                    "ME: fmi2SetReal(8 inputs) + fmi2SetContinuousStates(8) + fmi2GetDerivatives(8), inputs and states of the \
+                     CS trajectory ({} points, each on its event branch; {stalled})",
+                    TABLE_LEN
+                );
+                let dcs_what = format!(
+                    "CS: one fmi2GetDirectionalDerivative, d(CL, CM, CD)/d pitch at {DD_POINTS} points of the trajectory"
+                );
+                let dme_what = format!(
+                    "ME: one fmi2GetDirectionalDerivative, d(8 derivatives, CL, CM, CD)/d pitch at {DD_POINTS} points of the trajectory"
+                );
+                let vs = "per repeat, over cabi_step timed in the same repeat (samples interleaved)";
+                rows.push(row("ratio_me_get_derivatives", "x", "cabi_step", ratio(&me_s), format!("me_get_derivatives / cabi_step, {vs}")));
+                rows.push(row("ratio_dd_cs_feedthrough", "x", "cabi_step", ratio(&dcs), format!("dd_cs_feedthrough / cabi_step, {vs}")));
+                rows.push(row("ratio_dd_me_column", "x", "cabi_step", ratio(&dme), format!("dd_me_column / cabi_step, {vs}")));
+                rows.push(row("me_get_derivatives", "ns", "call", me_s, me_what));
+                rows.push(row("dd_cs_feedthrough", "ns", "call", dcs, dcs_what));
+                rows.push(row("dd_me_column", "ns", "call", dme, dme_what));
+                rows.push(row("cabi_step_beside_me", "ns", "step", step, "cabi_step timed interleaved with the three rows above".into()));
+            }
+        }
+    }
+}
+
 // ------------------------------------------------------------------ measurement
 
 /// Times the FMU's C ABI as a host sees it: dlopen of the packaged shared library, then
@@ -469,10 +866,13 @@ struct Cli {
     /// Run only the stepping loop for this many steps (>= 1; rounded up to whole passes of 1024 steps), for callgrind
     #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true)]
     callgrind_steps: Option<usize>,
-    /// With --callgrind-steps: the aerodynamic model
+    /// Run only the Model Exchange and directional-derivative loops for this many calls each (>= 1; rounded up to whole passes), for callgrind (--toggle-collect='*callgrind_call_*')
+    #[arg(long, value_name = "N", value_parser = count, allow_negative_numbers = true, conflicts_with = "callgrind_steps")]
+    callgrind_calls: Option<usize>,
+    /// With --callgrind-steps or --callgrind-calls: the aerodynamic model
     #[arg(long, value_enum, default_value_t = ModelName::Modified)]
     model: ModelName,
-    /// With --callgrind-steps: the case (attached: 5 ± 2 deg; deep_stall: 15 ± 10 deg; k = 0.1, M = 0.3)
+    /// With --callgrind-steps or --callgrind-calls: the case (attached: 5 ± 2 deg; deep_stall: 15 ± 10 deg; k = 0.1, M = 0.3)
     #[arg(long, value_enum, default_value_t = CaseName::DeepStall)]
     case: CaseName,
     /// With --callgrind-steps: the rates as inputs (8 inputs set) or differentiated (3 inputs set)
@@ -507,6 +907,7 @@ struct Options {
     quick: bool,
     json: Option<PathBuf>,
     callgrind_steps: Option<usize>,
+    callgrind_calls: Option<usize>,
     model: String,
     case: String,
     rates: c_int,
@@ -531,6 +932,7 @@ impl Options {
             quick: cli.quick,
             json: cli.json.clone(),
             callgrind_steps: cli.callgrind_steps,
+            callgrind_calls: cli.callgrind_calls,
             model: cli.model.as_str().into(),
             case: cli.case.as_str().into(),
             rates: match cli.rates {
@@ -918,8 +1320,16 @@ fn main() {
         return;
     }
 
+    if let Some(calls) = o.callgrind_calls {
+        for fmu in &fmus {
+            callgrind_calls(&o, fmu, calls);
+        }
+        return;
+    }
+
     let mut rows = Vec::new();
     bench_steps(&o, &fmus, &mut rows);
+    bench_me(&o, &fmus, &mut rows);
     bench_lifecycle(&o, &fmus[0], &mut rows);
     bench_memory(&o, &fmus[0], &mut rows);
     bench_parallel(&o, &fmus[0], &mut rows);
