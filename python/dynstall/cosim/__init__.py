@@ -3,7 +3,8 @@ implicit coupling with FMU-state rollback), response analysis, and the aeroelast
 Laxman & Venkatesan (2007), Section III.B, built from this repository's FMUs.
 
 Modules: `master` (the master), `analysis` (harmonics, period, spectra, Lyapunov),
-`aeroelastic` (the paper's case and the monolithic cross-check), `paper` (the paper's tables),
+`aeroelastic` (the paper's case and the monolithic cross-check), `model_exchange` (the case with
+both FMUs in Model Exchange, one integrator), `paper` (the paper's tables),
 `cli` (scripts/aeroelastic, console script dynstall-aeroelastic), `study` (the measurements of
 docs/aeroelastic.md, console script dynstall-aeroelastic-study).
 """

@@ -100,7 +100,7 @@ def connections():
 def build(model: str = "modified", cg_offset: float = 0.0, coupling: str = "implicit", step: float = STEP_S,
           twist_start: float = 0.0, fmu_dir: os.PathLike | str = FMU_DIR, tolerance: float = 1e-10,
           max_iterations: int = 30, interpolation: str = "linear", section_parameters: dict | None = None,
-          aero_parameters: dict | None = None) -> CoSimulation:
+          aero_parameters: dict | None = None, jacobian: str = "iqn") -> CoSimulation:
     """The co-simulation of Section III.B for one aerodynamic model and centre-of-mass offset
     (fraction of chord, aft of the elastic axis)."""
     fmu_dir = pathlib.Path(fmu_dir)
@@ -114,7 +114,7 @@ def build(model: str = "modified", cg_offset: float = 0.0, coupling: str = "impl
     return CoSimulation(
         fmus, connections(), step, coupling=coupling, tolerance=tolerance, max_iterations=max_iterations,
         interpolation=interpolation, order=["aero", "section"], record=list(COLUMNS),
-        limits={"section.plunge": PLUNGE_LIMIT_M, "section.twist": TWIST_LIMIT_RAD},
+        limits={"section.plunge": PLUNGE_LIMIT_M, "section.twist": TWIST_LIMIT_RAD}, jacobian=jacobian,
     )
 
 

@@ -57,8 +57,14 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--duration", type=float, default=30.0, help="simulated time, s (> 0)")
     p.add_argument("--transient", type=float, default=None,
                    help="time discarded before the response is analysed, s (>= 0; default: min(10, duration/2))")
-    p.add_argument("--coupling", default="implicit", choices=["implicit", "explicit", "monolithic"],
-                   help="co-simulation coupling, or the Rust monolithic integrator")
+    p.add_argument("--coupling", default="implicit", choices=["implicit", "explicit", "model-exchange", "monolithic"],
+                   help="co-simulation coupling; model-exchange: both FMUs' states in one integrator (scipy "
+                        "solve_ivp, the added-mass loop solved with the directional derivatives); or the Rust "
+                        "monolithic integrator")
+    p.add_argument("--jacobian", default="iqn", choices=["iqn", "fmu", "fmu-plain"],
+                   help="implicit coupling: the interface update — IQN-ILS quasi-Newton (iqn), Newton with the "
+                        "FMUs' Jacobians from fmi2GetDirectionalDerivative with the structure's step response "
+                        "and a secant correction (fmu), or with the feedthrough alone (fmu-plain)")
     p.add_argument("--step", type=float, default=section.STEP_S, help="communication step, s (> 0)")
     p.add_argument("--tolerance", type=float, default=1e-10,
                    help="implicit coupling: interface tolerance, relative (> 0)")
@@ -100,6 +106,8 @@ def check(p: ArgumentParser, args):
         p.check_positive("--transient", args.transient, "s", allow_zero=True)
     p.check_positive("--tolerance", args.tolerance)
     p.check_at_least("--max-iterations", args.max_iterations, 1)
+    if args.jacobian != "iqn" and args.coupling != "implicit":
+        p.bad("--jacobian", f"{args.jacobian}: only with --coupling implicit (not {args.coupling})")
     p.check_finite("--perturbation", args.perturbation, "rad")
     p.check_finite("--plunge-damping", args.plunge_damping, "N.s/m")
     p.check_finite("--twist-damping", args.twist_damping, "N.m.s/rad")
@@ -142,10 +150,22 @@ def simulate(args, cg_offset: float, twist_start: float, progress: Progress | No
         return {"columns": cols, "diverged_at": s["diverged_at_s"], "reason": s["diverged_reason"],
                 "iterations": None, "unconverged_steps": 0}
     section = {"plunge_damping": args.plunge_damping, "twist_damping": args.twist_damping}
+    if args.coupling == "model-exchange":
+        from . import model_exchange as me
+
+        try:
+            m = me.run(args.duration, model=args.model, cg_offset=cg_offset, twist_start=twist_start, step=args.step,
+                       fmu_dir=args.fmu_dir, section_parameters=section)
+        except me.ModelExchangeError as e:
+            raise master.CoSimulationError(str(e)) from None
+        if progress is not None:
+            progress.update(n_steps)
+        return {"columns": m["columns"], "diverged_at": m["diverged_at"], "reason": m["reason"],
+                "iterations": None, "unconverged_steps": 0}
     sim = ae.build(model=args.model, cg_offset=cg_offset, coupling=args.coupling, step=args.step,
                    twist_start=twist_start, fmu_dir=args.fmu_dir, tolerance=args.tolerance,
                    max_iterations=args.max_iterations, interpolation=args.interpolation,
-                   section_parameters=section)
+                   section_parameters=section, jacobian=args.jacobian)
     r = sim.run(args.duration, progress=progress.update if progress is not None else None)
     cols = ae.as_columns(r)
     its = np.concatenate([[0], r.iterations]).astype(float) if len(r.time) else np.zeros(0)
@@ -228,6 +248,7 @@ def run_case(args, cg_offset: float, out_dir: pathlib.Path, quiet: bool = False,
         "model": args.model,
         "cg_offset": cg_offset,
         "coupling": args.coupling,
+        "jacobian": args.jacobian if args.coupling == "implicit" else None,
         "step_s": args.step,
         "duration_s": args.duration,
         "analysis_window_s": result["window_s"],

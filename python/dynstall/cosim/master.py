@@ -15,6 +15,14 @@ them in one of two couplings:
   that do not enter the step. Iterations are counted per step, steps that stop without
   converging (iteration cap, or stagnation where the FMUs' steps are not smooth in their
   inputs) are counted and their residual reported.
+  With ``jacobian="fmu"`` the update is instead Newton's method on the whole interface at
+  t + H, R(u) = S(u) − u (S: the values formed from the outputs with every input set to u),
+  with ∂S/∂u assembled from the FMUs' fmi2GetDirectionalDerivative at the communication point
+  (their direct feedthrough, e.g. DynamicStall ∂(lift, moment)/∂(its inputs), AirfoilSection
+  ∂(its outputs)/∂(lift, moment)) through the connections' gains, plus the response of an FMU's
+  state at t + H to the end values it is stepped towards (from its Model Exchange Jacobians,
+  see `CoSimulation._build_step_response`), and a least-squares secant correction from the
+  iterations of the step; ``"fmu-plain"`` is the Newton step with the feedthrough alone.
 
 Inputs within a step, per connection (``within_step``), when the master's
 ``interpolation`` is "linear" (with "hold" every input is held at its value at t):
@@ -61,6 +69,11 @@ from ..fmu import Fmu as _Package
 from ..fmu import FmuVariableError, status_name
 
 Signal = Callable[[float], float]
+
+#: how the implicit coupling updates its interface guess (see the module doc):
+#: "iqn" IQN-ILS; "fmu" Newton with the FMUs' feedthrough Jacobians (fmi2GetDirectionalDerivative)
+#: and a least-squares secant correction; "fmu-plain" the same Newton without the correction.
+JACOBIANS = ("iqn", "fmu", "fmu-plain")
 Source = Union[str, Signal]
 
 # Logging: the package's FMU helper (dynstall.fmu) files every message under its instance
@@ -187,6 +200,8 @@ class _Slave:
         self._set_real = dll.fmi2SetReal
         self._set_derivatives = dll.fmi2SetRealInputDerivatives
         self._do_step = dll.fmi2DoStep
+        self.provides_directional_derivative = bool(self.md.coSimulation.providesDirectionalDerivative)
+        self._directional = dll.fmi2GetDirectionalDerivative if self.provides_directional_derivative else None
 
     def vr(self, name: str) -> int:
         try:
@@ -213,6 +228,17 @@ class _Slave:
 
     def set_derivatives(self, vrs, orders, values) -> None:
         self._check("fmi2SetRealInputDerivatives", self._set_derivatives(self.component, vrs, len(vrs), orders, values))
+
+    def feedthrough(self, unknowns, knowns, seed, out, matrix: np.ndarray) -> None:
+        """∂unknowns/∂knowns at the current communication point into `matrix` (one
+        fmi2GetDirectionalDerivative per known, a unit seed): the direct feedthrough."""
+        n = len(unknowns)
+        for j in range(len(knowns)):
+            seed[j] = 1.0
+            self._check("fmi2GetDirectionalDerivative",
+                        self._directional(self.component, unknowns, n, knowns, len(knowns), seed, out))
+            seed[j] = 0.0
+            matrix[:, j] = out[:n]
 
     def do_step(self, t: float, h: float) -> None:
         self._check("fmi2DoStep", self._do_step(self.component, t, h, 0))
@@ -272,16 +298,20 @@ class CoSimulation:
     ``interpolation`` ("linear" or "hold"), ``order`` (names of the FMUs in the order their
     inputs are set in a sweep; default: the order of ``fmus``), ``record`` ("fmu.variable"
     names recorded at every communication point), ``limits`` ({"fmu.variable": bound}: a
-    run whose |value| exceeds its bound has diverged), ``start_time``."""
+    run whose |value| exceeds its bound has diverged), ``start_time``, ``jacobian`` (implicit:
+    "iqn", "fmu" or "fmu-plain", see `JACOBIANS` and the module doc)."""
 
     def __init__(self, fmus: Sequence[Fmu], connections: Sequence[Connection], step: float,
                  coupling: str = "implicit", tolerance: float = 1e-10, max_iterations: int = 30,
                  interpolation: str = "linear", order: Sequence[str] | None = None,
-                 record: Sequence[str] = (), limits: dict | None = None, start_time: float = 0.0):
+                 record: Sequence[str] = (), limits: dict | None = None, start_time: float = 0.0,
+                 jacobian: str = "iqn"):
         if coupling not in ("explicit", "implicit"):
             raise CoSimulationError(f"coupling {coupling!r}: 'explicit' or 'implicit'")
         if interpolation not in ("linear", "hold"):
             raise CoSimulationError(f"interpolation {interpolation!r}: 'linear' or 'hold'")
+        if jacobian not in JACOBIANS:
+            raise CoSimulationError(f"jacobian {jacobian!r}: one of {', '.join(repr(j) for j in JACOBIANS)}")
         if not (step > 0 and math.isfinite(step)):
             raise CoSimulationError(f"step {step}: must be a finite number > 0")
         if not (tolerance > 0):
@@ -295,6 +325,7 @@ class CoSimulation:
         self.connections = list(connections)
         self.step = float(step)
         self.coupling = coupling
+        self.jacobian = jacobian
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
         self.interpolation = interpolation
@@ -376,6 +407,149 @@ class CoSimulation:
             for s in self.slaves.values():
                 if not s.can_save_state:
                     raise CoSimulationError(f"{s.spec.name}: the implicit coupling needs canGetAndSetFMUstate")
+            if self.jacobian != "iqn":
+                self._build_jacobian()
+
+    def _build_jacobian(self):
+        """What the Newton update needs: per FMU, the outputs that feed connections and its
+        connected inputs (value references, arrays for fmi2GetDirectionalDerivative), and how
+        the loop Jacobian ∂S/∂u (S: the interface values formed from the outputs, u: the
+        interface values set) is assembled from the FMUs' feedthrough blocks and the gains."""
+        for s in self.slaves.values():
+            if not s.provides_directional_derivative:
+                raise CoSimulationError(f"{s.spec.name}: jacobian {self.jacobian!r} needs "
+                                        "providesDirectionalDerivative (fmi2GetDirectionalDerivative)")
+        inputs: dict[str, list] = {}   # fmu -> [(interface index, vr)]
+        outputs: dict[str, list] = {}  # fmu -> [vr]
+        n = 0
+        for target, reads in self.targets:
+            for i in range(len(target.conns)):
+                inputs.setdefault(target.slave.spec.name, []).append((n + i, target.vrs[i]))
+            for r in reads:
+                vrs = outputs.setdefault(r.slave.spec.name, [])
+                for vr in r.vrs:
+                    if vr not in vrs:
+                        vrs.append(vr)
+            n += len(target.conns)
+        self.jacobian_blocks = []
+        for name, outs in outputs.items():
+            ins = inputs.get(name, [])
+            if not ins:
+                continue  # no connected input: its outputs do not depend on the interface
+            slave = self.slaves[name]
+            self.jacobian_blocks.append((
+                name, slave, (fmi2ValueReference * len(outs))(*outs),
+                (fmi2ValueReference * len(ins))(*[vr for _, vr in ins]),
+                (fmi2Real * len(ins))(), (fmi2Real * len(outs))(),
+                np.zeros((len(outs), len(ins))), np.asarray([i for i, _ in ins], dtype=int),
+                {vr: row for row, vr in enumerate(outs)}))
+        self._build_step_response(inputs, outputs)
+        by_name = {b[0]: b for b in self.jacobian_blocks}
+        self._response = {name: (matrix, cols) for name, matrix, cols in self.step_response}
+        #: (interface row, gain, block, block row) for every term fed by an FMU output
+        self.jacobian_terms = []
+        n = 0
+        for target, reads in self.targets:
+            for i, (_, ts) in enumerate(target.terms):
+                for gain, k, pos in ts:
+                    if pos is None:
+                        continue
+                    r = reads[k]
+                    block = by_name.get(r.slave.spec.name)
+                    if block is not None:
+                        self.jacobian_terms.append((n + i, gain, block, block[8][r.vrs[pos]]))
+            n += len(target.conns)
+
+    def _build_step_response(self, inputs: dict, outputs: dict):
+        """jacobian = "fmu": the part of ∂S/∂u the feedthrough misses — how an FMU's outputs at
+        t + H respond, through its state, to the end values of the inputs it is stepped towards
+        ("slope": ∂x(t+H)/∂u_end = E02/H, "mean": E01/2, the blocks of exp(H [[A, B, 0], [0, 0, I],
+        [0, 0, 0]]) that map the input and its slope onto the state). A, B and C = ∂outputs/∂states
+        come from the FMU's Model Exchange interface (fmi2GetDirectionalDerivative), linearized
+        once at its start values: exact for a linear FMU (AirfoilSection), an approximation the
+        secant correction completes otherwise. FMUs without Model Exchange directional
+        derivatives, or whose stepped inputs all enter held, get none."""
+        from scipy.linalg import expm
+
+        self.step_response = []  # (interface rows' block name, matrix outputs × inputs)
+        if self.jacobian != "fmu":
+            return
+        n = 0
+        stepped: dict[str, list] = {}
+        for target, _ in self.targets:
+            for i in target.sloped:
+                stepped.setdefault(target.slave.spec.name, []).append((n + i, target.vrs[i], "slope"))
+            for i in target.averaged:
+                if i not in target.signal_only:
+                    stepped.setdefault(target.slave.spec.name, []).append((n + i, target.vrs[i], "mean"))
+            n += len(target.conns)
+        for name, entries in stepped.items():
+            slave = self.slaves[name]
+            outs = outputs.get(name)
+            me = slave.md.modelExchange
+            if not outs or me is None or not me.providesDirectionalDerivative or not slave.md.derivatives:
+                continue
+            from ..flutter import ModelExchangeInstance
+
+            try:
+                inst = ModelExchangeInstance(slave.package, slave.spec.parameters)
+            except Exception:
+                continue  # (a parameter its ME interface refuses): no step response
+            try:
+                der = [v.valueReference for v in inst.derivatives]
+                states = [v.valueReference for v in inst.states]
+                ins = [vr for _, vr, _ in entries]
+                J = inst.jacobian(der + list(outs), states + ins)
+            finally:
+                inst.free()
+            nx, m = len(states), len(ins)
+            A, B, C = J[:nx, :nx], J[:nx, nx:], J[nx:, :nx]
+            M = np.zeros((nx + 2 * m, nx + 2 * m))
+            M[:nx, :nx], M[:nx, nx:nx + m], M[nx:nx + m, nx + m:] = A, B, np.eye(m)
+            E = expm(M * self.step)
+            dx = np.column_stack([E[:nx, nx + m + j] / self.step if kind == "slope" else 0.5 * E[:nx, nx + j]
+                                  for j, (_, _, kind) in enumerate(entries)])
+            self.step_response.append((name, C @ dx, np.asarray([i for i, _, _ in entries], dtype=int)))
+
+    def loop_jacobian(self) -> np.ndarray:
+        """∂S/∂u at the current communication point (the inputs as set): each FMU's direct
+        feedthrough ∂outputs/∂inputs from fmi2GetDirectionalDerivative, through the connections."""
+        J = np.zeros((self.n_interface, self.n_interface))
+        for _, slave, outs, ins, seed, out, matrix, _, _ in self.jacobian_blocks:
+            slave.feedthrough(outs, ins, seed, out, matrix)
+        for row, gain, block, block_row in self.jacobian_terms:
+            J[row, block[7]] += gain * block[6][block_row]
+            response = self._response.get(block[0])
+            if response is not None:
+                J[row, response[1]] += gain * response[0][block_row]
+        return J
+
+    def _set_all(self, t: float, values: np.ndarray):
+        """Sets every connected input to `values` (flat, as `_sweep` returns them)."""
+        n = 0
+        for target, _ in self.targets:
+            vals = target.values
+            for i in range(len(target.conns)):
+                vals[i] = values[n + i]
+            n += len(target.conns)
+            target.slave.set(target.vrs, vals)
+
+    def _evaluate(self, t: float) -> np.ndarray:
+        """S: the interface values formed from the outputs as they are now (nothing set)."""
+        out = np.empty(self.n_interface)
+        n = 0
+        for target, reads in self.targets:
+            for r in reads:
+                r.slave.get(r.vrs, r.values)
+            for i, (offset, ts) in enumerate(target.terms):
+                x = offset
+                for gain, k, pos in ts:
+                    x += gain * (reads[k].values[pos] if pos is not None else k(t))
+                if not math.isfinite(x):
+                    raise _Diverged(f"{target.conns[i].target} = {x} at t = {t:.6g} s (not finite)")
+                out[n] = x
+                n += 1
+        return out
 
     def _initialize(self) -> np.ndarray:
         for spec in self.specs:
@@ -575,6 +749,64 @@ class CoSimulation:
                 except Exception:
                     pass
 
+    def _newton_step(self, t: float, u_now: np.ndarray, u_before: np.ndarray | None):
+        """The implicit step with Newton's method on the whole interface at t + H: the residual
+        R(u) = S(u) − u, where the FMUs step from t with the inputs formed from the guess u (its
+        "slope"/"mean" values) and S(u) are the interface values formed from their outputs at
+        t + H with every input set to u; its Jacobian ∂S/∂u − I is assembled from the FMUs'
+        feedthrough (`loop_jacobian`, recomputed at every iterate). The feedthrough does not
+        contain how an FMU's state at t + H responds to the end values it was stepped
+        towards (FMI 2.0 has no derivative of fmi2DoStep); with jacobian = "fmu" that part is
+        corrected by the least-squares multi-secant update of the inverse Jacobian from the
+        iterations so far (IQN-ILS with the FMU Jacobian instead of −I as its start), with
+        "fmu-plain" it is left out. Converged (every value to the tolerance), sweeps at t + H
+        settle the values as in `_implicit_step`."""
+        saved = {name: s.fmu.getFMUstate() for name, s in self.slaves.items()}
+        try:
+            guess = u_now.copy() if u_before is None else 2 * u_now - u_before
+            scales = self._scales(u_now)
+            x = guess / scales
+            xs, residuals, history = [], [], []
+            change = math.inf
+            eye = np.eye(self.n_interface)
+            for k in range(1, self.max_iterations + 1):
+                if k > 1:
+                    for name, s in self.slaves.items():
+                        s.fmu.setFMUstate(saved[name])
+                u = x * scales
+                self._prepare_step(t, u_now, u)
+                self._step_all(t)
+                self._set_all(t + self.step, u)
+                end = self._evaluate(t + self.step)
+                self.sweeps += 1
+                residual = end / scales - x
+                change = float(np.max(np.abs(residual))) if len(residual) else 0.0
+                history.append(change)
+                stagnated = k >= 6 and change > 0.5 * min(history[-4:-1])
+                if change <= self.tolerance or stagnated:
+                    settled, sweeps = self._solve_loop(t + self.step, end)
+                    self.sweeps += sweeps
+                    return settled, (-k if stagnated else k), max(change, self._change(end, settled))
+                jr = self.loop_jacobian() * (scales[None, :] / scales[:, None]) - eye
+                step = -np.linalg.solve(jr, residual)
+                if self.jacobian == "fmu" and residuals:
+                    d_r = np.stack([residual - r for r in residuals], axis=1)
+                    d_x = np.stack([x - xo for xo in xs], axis=1)
+                    gram = d_r.T @ d_r
+                    gram[np.diag_indices_from(gram)] += 1e-14 * np.trace(gram) + 1e-300
+                    c = np.linalg.solve(gram, d_r.T @ residual)
+                    step -= (d_x - np.linalg.solve(jr, d_r)) @ c
+                xs.append(x)
+                residuals.append(residual)
+                x = x + step
+            return end, -self.max_iterations, change
+        finally:
+            for name, s in self.slaves.items():
+                try:
+                    s.fmu.freeFMUstate(saved[name])
+                except Exception:
+                    pass
+
     def run(self, stop_time: float, progress: Callable[[int], None] | None = None,
             progress_every: int = 100) -> Result:
         """Runs from the start time to `stop_time` (rounded to whole steps).
@@ -620,7 +852,10 @@ class CoSimulation:
                 self._check_limits(t)
                 self._record(t, rows)
                 u_before = None
-                stepper = self._implicit_step if self.coupling == "implicit" else self._explicit_step
+                if self.coupling == "explicit":
+                    stepper = self._explicit_step
+                else:
+                    stepper = self._implicit_step if self.jacobian == "iqn" else self._newton_step
                 for k in range(n_steps):
                     t = self.start_time + k * self.step
                     u_next, its, change = stepper(t, u_now, u_before)

@@ -5,6 +5,10 @@
   steps      7 % and 8 %: the paper's plain RK4 and the stability-substepped RK4 at the
              paper's step, halved and quartered (bounded? statistics)
   route      the modified model from 3 % to 5 % (monolithic): period and Benettin exponent
+  jacobian   the implicit coupling's interface update (IQN-ILS, Newton with the FMUs'
+             feedthrough Jacobians with and without the step response and secant correction)
+             and the Model Exchange mode: iterations per step and errors vs the monolithic RK4,
+             modified model, 0 % and 3 %, the paper's step
   lyapunov   5 %: Benettin's estimate against the step and the averaging time, and the
              paper's two-trajectory slope against its fit window (co-simulation)
 
@@ -117,10 +121,44 @@ def lyapunov():
             print(f"     window {window[0]:.2f}..{window[1]:.2f} s: {e['slope_per_s']:.3f} /s")
 
 
+def jacobian(duration=20.0, transient=10.0):
+    from . import model_exchange as me
+
+    print(f"modified model, step {ae.STEP_S} s, {duration:g} s; amplitudes over t in [{transient}, {duration}] s\n")
+    for cg in (0.0, 0.03):
+        ref = ae.monolithic(cg_offset=cg, duration=duration, step=ae.STEP_S / 8, extra_args=["--every", "8"])
+        same = ae.monolithic(cg_offset=cg, duration=duration)
+        rh, rp = first_harmonic(ref, transient)
+        sh, sp = first_harmonic(same, transient)
+        print(f"{100 * cg:g} %: reference (monolithic, step/8) h1 {rh[0]:.6f} m  phi1 {rp[0]:.6f} rad  "
+              f"h2 {rh[1]:.6f} m  phi2 {rp[1]:.6f} rad")
+        rows = [("monolithic, step", sh, sp, "")]
+        for jac in ("iqn", "fmu", "fmu-plain"):
+            t0 = time.time()
+            r = ae.run(duration, cg_offset=cg, jacobian=jac)
+            el = time.time() - t0
+            ah, ap = first_harmonic(ae.as_columns(r), transient)
+            rows.append((f"implicit --jacobian {jac}", ah, ap,
+                         f"  iterations/step {r.iterations.mean():.3f} (max {r.iterations.max()}, unconverged "
+                         f"{r.unconverged_steps}), FMU steps {r.sweeps}, {el:.1f} s wall"))
+        t0 = time.time()
+        m = me.run(duration, cg_offset=cg)
+        el = time.time() - t0
+        ah, ap = first_harmonic(m["columns"], transient)
+        rows.append(("model-exchange (solve_ivp)", ah, ap, f"  {m['evaluations']} evaluations, {m['events']} "
+                                                            f"events, {el:.1f} s wall"))
+        for name, ah, ap, info in rows:
+            print(f"  {name:28} h1 {ah[0] / rh[0] - 1:+.2e}  phi1 {ap[0] / rp[0] - 1:+.2e}  h2 {ah[1] / rh[1] - 1:+.2e}"
+                  f"  phi2 {ap[1] / rp[1] - 1:+.2e} | vs monolithic at the step: h1 {ah[0] / sh[0] - 1:+.2e}  "
+                  f"phi1 {ap[0] / sp[0] - 1:+.2e}{info}")
+        print()
+
+
 def main(argv=None) -> int:
     from ..cli import ArgumentParser
 
-    commands = {"coupling": coupling, "steps": steps, "route": route, "lyapunov": lyapunov}
+    commands = {"coupling": coupling, "steps": steps, "route": route, "lyapunov": lyapunov,
+                "jacobian": jacobian}
     p = ArgumentParser(prog="dynstall-aeroelastic-study", description=__doc__)
     p.add_argument("command", choices=list(commands), help="the measurement to run")
     args = p.parse_args(argv)
