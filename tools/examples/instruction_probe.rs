@@ -3,7 +3,7 @@
 //! other tenants). Each operation runs in its own `#[inline(never)]` function over 1024
 //! motions × 200 passes, so its inclusive cost per call is exact:
 //!
-//!   cargo build --release --example instruction_probe
+//!   cargo build --release -p dynamic_stall_tools --example instruction_probe
 //!   valgrind --tool=callgrind --callgrind-out-file=cg.out target/release/examples/instruction_probe mod_deep
 //!   callgrind_annotate --inclusive=yes cg.out | grep 'instruction_probe::op_'
 //!
