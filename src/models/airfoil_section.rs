@@ -6,7 +6,7 @@
 use nalgebra::Vector2;
 
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Start};
-use crate::state_codec::{restore_fields, save_fields, Reader, StateFields, StateVisitor, Writer};
+use crate::state_codec::{StateFields, StateVisitor};
 use crate::typical_section::{state, LoadPolynomial, Propagator, SectionParameters, SectionState};
 use crate::variables::airfoil_section::{idx, DESCRIPTION};
 
@@ -318,18 +318,7 @@ impl Model for AirfoilSection {
         Ok(())
     }
 
-    fn reset(&mut self) {
-        *self = self.fresh();
-    }
-
-    fn save(&self, w: &mut Writer) {
-        save_fields(self, w);
-    }
-
-    fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
-        let fresh = self.fresh();
-        restore_fields(self, fresh, r)
-    }
+    state_methods!();
 
     fn set_model_exchange(&mut self) {
         self.model_exchange = true;
@@ -407,6 +396,7 @@ fn state_of(i: usize) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state_codec::{Reader, Writer};
 
     /// Truth: Eq. 24 solved by hand for the accelerations. With D = m Iϕ − Sϕ²,
     /// ḧ = (Iϕ(−L − K_h h − c_h ḣ) − Sϕ(M − K_ϕ ϕ − c_ϕ ϕ̇)) / D and

@@ -8,7 +8,7 @@ use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
 use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
 use crate::aero::polar::Polar;
-use crate::state_codec::{restore_fields, save_fields, Reader, StateFields, StateVisitor, Writer};
+use crate::state_codec::{StateFields, StateVisitor};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use crate::variables::dynamic_stall::{idx, DESCRIPTION};
@@ -945,18 +945,7 @@ impl Model for DynamicStall {
         Ok(())
     }
 
-    fn reset(&mut self) {
-        *self = self.fresh();
-    }
-
-    fn save(&self, w: &mut Writer) {
-        save_fields(self, w);
-    }
-
-    fn restore(&mut self, r: &mut Reader<'_>) -> ModelResult<()> {
-        let fresh = self.fresh();
-        restore_fields(self, fresh, r)
-    }
+    state_methods!();
 
     fn set_model_exchange(&mut self) {
         self.model_exchange = true;
@@ -1084,6 +1073,7 @@ impl Model for DynamicStall {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state_codec::{Reader, Writer};
     use crate::model::{NoLog, Start};
 
     /// Collects what the model logs.

@@ -8,6 +8,26 @@ use crate::aero::AeroError;
 use crate::model::{Model, ModelError};
 use crate::typical_section::SectionError;
 
+/// `reset`, `save` and `restore` of a [`Model`] whose state is its
+/// [`crate::state_codec::StateFields`] and that has `fn fresh(&self) -> Self` (a new instance
+/// for the same interface): the same three methods for every model, written once.
+macro_rules! state_methods {
+    () => {
+        fn reset(&mut self) {
+            *self = self.fresh();
+        }
+
+        fn save(&self, w: &mut crate::state_codec::Writer) {
+            crate::state_codec::save_fields(self, w);
+        }
+
+        fn restore(&mut self, r: &mut crate::state_codec::Reader<'_>) -> crate::model::ModelResult<()> {
+            let fresh = self.fresh();
+            crate::state_codec::restore_fields(self, fresh, r)
+        }
+    };
+}
+
 pub mod airfoil_section;
 pub mod dynamic_stall;
 
