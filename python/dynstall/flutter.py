@@ -27,6 +27,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from .cli import ArgumentParser, Progress, fail, prog_name
+from .fmu import event_iteration
 from .paths import FMU_DIR, REPO
 
 PROG = prog_name("dynstall-flutter")
@@ -240,12 +241,7 @@ class ModelExchangeInstance:
             self.fmu.enterInitializationMode()
             self.set_many(start_inputs or {})
             self.fmu.exitInitializationMode()
-            while True:
-                needed, terminate, *_ = self.fmu.newDiscreteStates()
-                if terminate:
-                    raise RuntimeError(f"{self.md.modelName}: terminated in the event iteration")
-                if not needed:
-                    break
+            event_iteration(self.fmu, self.md.modelName)
             self.fmu.enterContinuousTimeMode()
         except Exception as e:
             text = self.error_text()

@@ -113,6 +113,44 @@ def enum_value(variable, item_name: str) -> int:
                            f"(items: {[i.name for i in items]})")
 
 
+def set_variable(fmu, v, value, label: str = "") -> None:
+    """Sets variable `v` (an fmpy ScalarVariable) of any FMU2Slave or FMU2Model by its type;
+    enumerations by item name or integer."""
+    if v.type == "Real":
+        fmu.setReal([v.valueReference], [float(value)])
+    elif v.type in ("Integer", "Enumeration"):
+        if isinstance(value, str) and not value.strip().lstrip("+-").isdigit():
+            try:
+                value = enum_value(v, value)
+            except FmuVariableError as e:
+                raise FmuVariableError(f"{label}.{e}" if label else str(e)) from None
+        fmu.setInteger([v.valueReference], [int(value)])
+    elif v.type == "Boolean":
+        fmu.setBoolean([v.valueReference], [bool(value)])
+    elif v.type == "String":
+        fmu.setString([v.valueReference], [str(value)])
+    else:
+        raise FmuVariableError(f"{label}.{v.name}: unsupported type {v.type}")
+
+
+def set_values(fmu, model_description, values: dict) -> None:
+    """Sets `values` ({name: value}) on an FMU2Slave or FMU2Model by the variables' types."""
+    by_name = {v.name: v for v in model_description.modelVariables}
+    for name, value in values.items():
+        set_variable(fmu, by_name[name], value)
+
+
+def event_iteration(fmu, label: str = "FMU") -> None:
+    """The FMI 2.0 event iteration of a Model Exchange instance in Event Mode: fmi2NewDiscreteStates
+    until no new iteration is needed; an FMU that asks to terminate is an error."""
+    while True:
+        needed, terminate, *_ = fmu.newDiscreteStates()
+        if terminate:
+            raise RuntimeError(f"{label}: terminated in the event iteration")
+        if not needed:
+            return
+
+
 class Instance:
     """One FMU2Slave with a message collector and typed get/set by variable name.
 
@@ -194,22 +232,7 @@ class Instance:
 
     def set(self, name: str, value):
         """Sets one variable by name; enumerations by item name or integer."""
-        v = self.variable(name)
-        if v.type == "Real":
-            self.fmu.setReal([v.valueReference], [float(value)])
-        elif v.type in ("Integer", "Enumeration"):
-            if isinstance(value, str) and not value.strip().lstrip("+-").isdigit():
-                try:
-                    value = enum_value(v, value)
-                except FmuVariableError as e:
-                    raise FmuVariableError(f"{self.label}.{e}") from None
-            self.fmu.setInteger([v.valueReference], [int(value)])
-        elif v.type == "Boolean":
-            self.fmu.setBoolean([v.valueReference], [bool(value)])
-        elif v.type == "String":
-            self.fmu.setString([v.valueReference], [str(value)])
-        else:
-            raise FmuVariableError(f"{self.label}.{name}: unsupported type {v.type}")
+        set_variable(self.fmu, self.variable(name), value, self.label)
 
     def set_many(self, values: dict):
         for name, value in values.items():

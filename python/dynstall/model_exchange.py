@@ -19,25 +19,11 @@ from fmpy.fmi2 import FMU2Model
 from fmpy.sundials import CVodeSolver
 from fmpy.sundials.libraries import sundials_cvode
 
-from dynstall.fmu import Fmu, collectors, make_callbacks, unique_name
+from dynstall.fmu import Fmu, collectors, event_iteration, make_callbacks, set_values, unique_name
 from dynstall.paths import REPO
 
 FMU_DIR = REPO / "target" / "fmu"
 DEG = math.pi / 180.0
-
-
-def set_values(fmu, md, values: dict):
-    by_name = {v.name: v for v in md.modelVariables}
-    for name, value in values.items():
-        v = by_name[name]
-        if v.type == "Real":
-            fmu.setReal([v.valueReference], [float(value)])
-        elif v.type in ("Integer", "Enumeration"):
-            fmu.setInteger([v.valueReference], [int(value)])
-        elif v.type == "Boolean":
-            fmu.setBoolean([v.valueReference], [bool(value)])
-        else:
-            fmu.setString([v.valueReference], [str(value)])
 
 
 class ExactInputs:
@@ -75,14 +61,6 @@ class ExactInputCVode(CVodeSolver):
         return out
 
 
-def _event_iteration(fmu):
-    while True:
-        needed, terminate, *_ = fmu.newDiscreteStates()
-        assert not terminate
-        if not needed:
-            return
-
-
 def run_model_exchange(fmu_path, params: dict, inputs_at, times, outputs, rtol=1e-9, max_step=None):
     """Integrates the FMU in Model Exchange with CVODE (BDF) from t = 0, inputs exact; returns
     ({output: array at `times`}, {CVODE statistics, state events, restarts})."""
@@ -100,7 +78,7 @@ def run_model_exchange(fmu_path, params: dict, inputs_at, times, outputs, rtol=1
         inputs = ExactInputs(fmu, md, inputs_at)
         inputs.apply(0.0)
         fmu.exitInitializationMode()
-        _event_iteration(fmu)
+        event_iteration(fmu, md.modelName)
         fmu.enterContinuousTimeMode()
         span = float(times[-1]) if len(times) else 1.0
         solver = ExactInputCVode(
@@ -121,7 +99,7 @@ def run_model_exchange(fmu_path, params: dict, inputs_at, times, outputs, rtol=1
                 if state_event:
                     events += 1
                     fmu.enterEventMode()
-                    _event_iteration(fmu)
+                    event_iteration(fmu, md.modelName)
                     fmu.enterContinuousTimeMode()
                     # CVodeReInit zeroes CVODE's counters: keep the ones so far.
                     for key, n in solver.stats().items():

@@ -28,7 +28,8 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model
 
-from dynstall.model_exchange import FMU_DIR, DEG, pitch_motion, run_co_simulation, run_model_exchange, set_values
+from dynstall.fmu import set_values
+from dynstall.model_exchange import FMU_DIR, DEG, pitch_motion, run_co_simulation, run_model_exchange
 
 DS = FMU_DIR / "DynamicStall.fmu"
 SECTION = FMU_DIR / "AirfoilSection.fmu"

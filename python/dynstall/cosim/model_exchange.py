@@ -24,6 +24,7 @@ import pathlib
 
 import numpy as np
 
+from ..fmu import event_iteration
 from ..paths import FMU_DIR
 from . import aeroelastic as ae
 from .section import SEMICHORD_M
@@ -229,12 +230,10 @@ class AeroelasticModelExchange:
         self._last_key = None  # the branch changes: nothing evaluated before the event holds
         for inst in (self.aero, self.section):
             inst.fmu.enterEventMode()
-            while True:
-                needed, terminate, *_ = inst.fmu.newDiscreteStates()
-                if terminate:
-                    raise ModelExchangeError(f"{inst.md.modelName}: terminated in the event iteration")
-                if not needed:
-                    break
+            try:
+                event_iteration(inst.fmu, inst.md.modelName)
+            except RuntimeError as e:
+                raise ModelExchangeError(str(e)) from None
             inst.fmu.enterContinuousTimeMode()
 
     def outputs(self, t: float, x: np.ndarray) -> dict:
