@@ -5,7 +5,9 @@ NACA 0012 data taking part, and leave-one-loop-out cross-validation.
     scripts/identify --cross-validate [--loop LOOP ...] [--summary out/identify_cv.json] \\
                      [--plot out/identify_cv.png] [--polar-plot out/identify_cv_polar.png]
 
-Without --loop the shipped McAlister et al. (1982) frames are used (data/mcalister1982/).
+Without --loop the shipped McAlister et al. (1982) frames 9217, 9214, 9213 are the loops left out in
+turn, and the shipped extra frames (`EXTRA_FRAMES`) are training-only loops: they take part in every
+fit and are never left out (--train-loop gives others, --no-extra none: the three-loop protocol).
 
 What is fitted (docs/airfoils.md, section 6, says why):
 - the ONERA stall coefficients of dynstall.identify.GROUPS (lift_d1 left out for the modified
@@ -47,10 +49,27 @@ PROG = prog_name("dynstall-identify")
 DATA_DIR = REPO / "data" / "mcalister1982"
 #: The shipped McAlister frames (data/mcalister1982/README.md): frame, M, k; alpha = 15 + 10 sin(k tau).
 SHIPPED_FRAMES = (("9217", 0.290, 0.098), ("9214", 0.292, 0.049), ("9213", 0.294, 0.024))
+#: The shipped training-only frames (data/mcalister1982/README.md): frame, M, k, mean, amplitude (deg),
+#: alpha = mean + amplitude sin(k tau). A repeat of 9217's condition (9208), a faster and a quasi-static
+#: loop at 15 deg (9218, 9210), and five reduced frequencies at a mean angle of 10 deg.
+EXTRA_FRAMES = (("9208", 0.280, 0.097, 15.0, 9.9), ("9218", 0.283, 0.151, 14.9, 9.9),
+                ("9210", 0.295, 0.010, 15.0, 10.0), ("9221", 0.302, 0.010, 9.9, 9.9),
+                ("9222", 0.302, 0.024, 9.9, 9.9), ("9223", 0.302, 0.048, 10.0, 9.9),
+                ("9302", 0.302, 0.096, 9.8, 9.9), ("9307", 0.302, 0.145, 9.9, 9.9))
 
 #: Mach number at which the prior's static-stall values are Appendix I's (the experiment's nominal
-#: M = 0.29; the loops' own Mach numbers differ from it by at most 0.004).
+#: M = 0.29).
 M_REF = 0.29
+#: One fitted static stall region serves every loop within this distance of M_REF (0.275 - 0.305):
+#: there Appendix I's own Mach dependence moves the stall angle by at most 0.13 deg (a tenth of its
+#: prior sigma), lift_drop by 0.011, lift_drop_rate by 0.009, moment_drop by 0.0014 and
+#: moment_drop_rate by 0.006 (each below a tenth of its prior sigma), so the Mach dependence is left
+#: to the attached slope p0(M) and Eq. A6's theta_M(M), which follow each loop's Mach number. A loop
+#: farther away is refused while the static region is fitted (with --no-static the FMU's own
+#: Appendix I follows every loop's Mach number).
+MACH_WINDOW = 0.015
+#: The strict variant's "same mean angle": mean angles closer than this (deg).
+SAME_MEAN_DEG = 1.0
 
 # --------------------------------------------------------------------------- static stall polar
 
@@ -365,14 +384,16 @@ def joint_fit(runner: TableRunner, loops, setup: Setup, max_nfev=60, tol=1e-6, l
 
 @dataclass
 class CrossValidation:
-    loops: list  # loop names, in order
-    defaults: dict  # (loop, coefficient) -> RMS, paper's defaults (airfoil = naca0012)
-    fitted: dict  # (loop, coefficient) -> RMS, the fit of all loops
-    predicted: dict  # (loop, coefficient) -> RMS, the fit without that loop
+    loops: list  # names of the loops left out in turn, in order
+    defaults: dict  # (loop, coefficient) -> RMS, paper's defaults (airfoil = naca0012); training loops too
+    fitted: dict  # (loop, coefficient) -> RMS, the fit of all loops; training loops too
+    predicted: dict  # (loop, coefficient) -> RMS, the fit without that loop (left-out loops only)
     fit_all: JointFit
     folds: dict  # left-out loop -> JointFit of the others
     curves: dict  # (loop, "defaults" | "fitted" | "predicted") -> model cycle
     setup: Setup
+    train: list = field(default_factory=list)  # names of the training-only loops
+    exclude_near_k: float = 0.0  # the strict variant's Delta k (0: every training loop in every fold)
 
     def goal(self) -> dict:
         """Issue 16's goal: every left-out loop better than the defaults in each coefficient, and
@@ -405,30 +426,51 @@ def predict(runner: TableRunner, loop: ident.Loop, values: dict):
     return ident.rms_of(res), cycles[loop.name]
 
 
+def near(loop: ident.Loop, out: ident.Loop, exclude_near_k: float) -> bool:
+    """The strict variant's rule: `loop` is a measurement too close to the left-out `out` to be in
+    its fold: reduced frequencies closer than exclude_near_k at the same mean angle (SAME_MEAN_DEG)."""
+    return abs(loop.k - out.k) < exclude_near_k and abs(loop.mean_deg - out.mean_deg) < SAME_MEAN_DEG
+
+
+def fold_loops(loops, train, i: int, exclude_near_k: float = 0.0) -> list:
+    """The loops fold i is fitted to: every loop but the i-th, and the training-only loops, less
+    those near the i-th (`near`; none when exclude_near_k is 0)."""
+    out = loops[i]
+    return ([l for j, l in enumerate(loops) if j != i]
+            + [t for t in train if not near(t, out, exclude_near_k)])
+
+
 def cross_validate(runner: TableRunner, loops, setup: Setup, fit=joint_fit, branches="auto", log=print,
-                   progress: Progress | None = None, **fit_options) -> CrossValidation:
-    """Leave-one-loop-out: the paper's defaults on each loop; the joint fit of all loops; and for
-    each loop the joint fit of the others only (`fit` is called with exactly those loops and
-    never sees the left-out one), which then predicts it."""
+                   progress: Progress | None = None, train=(), exclude_near_k: float = 0.0,
+                   **fit_options) -> CrossValidation:
+    """Leave-one-loop-out over `loops`: the paper's defaults on each loop; the joint fit of all loops
+    and the training-only loops `train`; and for each of `loops` the joint fit of the others and of
+    `train` (less the training loops near it, with exclude_near_k > 0: `fold_loops`), which then
+    predicts it. `fit` is called with exactly those loops and never sees the left-out one."""
+    loops, train = list(loops), list(train)
     if len(loops) < 2:
         raise ident.IdentifyError(f"cross-validation needs at least 2 loops, not {len(loops)}")
-    base = assign_strokes(runner.model, loops, branches, log)
+    if len({l.name for l in loops + train}) != len(loops) + len(train):
+        raise ident.IdentifyError("two loops (left-out or training) have the same name")
+    base = assign_strokes(runner.model, loops + train, branches, log)
     curves = {(n, "defaults"): c for n, c in base["cycles"].items()}
-    log(f"fit of all {len(loops)} loops")
-    fit_all = fit(runner, list(loops), setup, log=log, progress=progress, **fit_options)
+    log(f"fit of all {len(loops)} loops" + (f" and {len(train)} training-only loops" if train else ""))
+    fit_all = fit(runner, loops + train, setup, log=log, progress=progress, **fit_options)
     for n, c in fit_all.curves.items():
         curves[(n, "fitted")] = c
     folds, predicted = {}, {}
     for i, out in enumerate(loops):
-        others = [l for j, l in enumerate(loops) if j != i]
-        log(f"fold {i + 1}/{len(loops)}: fit without {out.name}")
+        others = fold_loops(loops, train, i, exclude_near_k)
+        dropped = [t.name for t in train if t not in others]
+        log(f"fold {i + 1}/{len(loops)}: fit without {out.name}"
+            + (f" (and without the training loops near it: {', '.join(dropped)})" if dropped else ""))
         fold = fit(runner, others, setup, log=log, progress=progress, **fit_options)
         folds[out.name] = fold
         rms, cycle = predict(runner, out, fold.values)
         predicted.update(rms)
         curves[(out.name, "predicted")] = cycle
     return CrossValidation([l.name for l in loops], base["rms"], dict(fit_all.rms), predicted, fit_all, folds,
-                           curves, setup)
+                           curves, setup, [t.name for t in train], exclude_near_k)
 
 
 # --------------------------------------------------------------------------- report
@@ -444,15 +486,17 @@ def summary(cv: CrossValidation) -> dict:
                      "sigma_gauss_newton": cv.fit_all.sigma[n], "folds": fold_values,
                      "fold_spread": float(np.std(list(fold_values.values()))) if fold_values else None,
                      "unit": POLAR_UNITS.get(n, "")}
-    per_loop = {}
-    for name in cv.loops:
-        per_loop[name] = {what: {c: table[(name, c)] for (l, c) in table if l == name}
-                          for what, table in (("defaults", cv.defaults), ("fitted", cv.fitted),
-                                              ("predicted", cv.predicted))}
-    return {"loops": per_loop, "goal": cv.goal(), "parameters": params,
+    per_loop, per_train = {}, {}
+    for name in cv.loops + cv.train:
+        tables = (("defaults", cv.defaults), ("fitted", cv.fitted)) + \
+            ((("predicted", cv.predicted),) if name in cv.loops else ())
+        (per_loop if name in cv.loops else per_train)[name] = {
+            what: {c: table[(name, c)] for (l, c) in table if l == name} for what, table in tables}
+    return {"loops": per_loop, "training_loops": per_train, "goal": cv.goal(), "parameters": params,
             "settings": {"error_scale": cv.setup.error_scale, "n_eff": cv.setup.n_eff,
                          "min_damping": cv.setup.min_damping, "static_fitted": cv.setup.static,
-                         "prior_reference_mach": M_REF},
+                         "prior_reference_mach": M_REF, "exclude_near_k": cv.exclude_near_k,
+                         "same_mean_deg": SAME_MEAN_DEG},
             "fits": {"all": fit_info(cv.fit_all), **{f"without {k}": fit_info(f) for k, f in folds.items()}}}
 
 
@@ -468,6 +512,12 @@ def print_table(cv: CrossValidation, log=print):
             if (name, c) in cv.defaults:
                 d, f, p = cv.defaults[(name, c)], cv.fitted[(name, c)], cv.predicted[(name, c)]
                 log(f"{name:<8} {c:<4} {d:>9.4f} {f:>9.4f} {p:>10.4f}{'' if p < d else '  (not better)'}")
+    if cv.train:
+        log("training-only loops (in every fold's fit, never left out):")
+        for name in cv.train:
+            for c in ident.COEFFICIENTS:
+                if (name, c) in cv.defaults:
+                    log(f"{name:<8} {c:<4} {cv.defaults[(name, c)]:>9.4f} {cv.fitted[(name, c)]:>9.4f} {'-':>10}")
     g = cv.goal()
     log(f"mean CL RMS over left-out loops: {g['mean_cl_rms_left_out']:.4f} (goal <= 0.12: "
         f"{'reached' if g['mean_cl_reached'] else 'not reached'}); every left-out loop better than the "
@@ -479,13 +529,22 @@ def print_table(cv: CrossValidation, log=print):
             f"{p['sigma_gauss_newton']:>8.2g} {p['fold_spread']:>11.2g}")
 
 
-def plot_loops(cv: CrossValidation, loops, path: str):
-    rows = [(loop, "", [("paper defaults", "--", cv.curves[(loop.name, "defaults")], cv.defaults),
-                        ("fitted with it (all loops)", "-", cv.curves[(loop.name, "fitted")], cv.fitted),
-                        ("predicted without it", "-.", cv.curves[(loop.name, "predicted")], cv.predicted)])
-            for loop in loops]
-    ident.plot_rows(rows, path, "Leave-one-loop-out cross-validation (McAlister et al. 1982, modified ONERA model)"
-                    if len(loops) else "")
+def plot_loops(cv: CrossValidation, loops, path: str, train=()):
+    """The left-out loops (defaults, fitted, predicted); with `train` the training-only loops instead
+    (defaults and the fit of all loops)."""
+    if train:
+        rows = [(loop, f", {loop.mean_deg:g} + {loop.amplitude_deg:g} sin",
+                 [("paper defaults", "--", cv.curves[(loop.name, "defaults")], cv.defaults),
+                  ("fitted (all loops)", "-", cv.curves[(loop.name, "fitted")], cv.fitted)])
+                for loop in train]
+        title = "Training-only loops (McAlister et al. 1982, modified ONERA model)"
+    else:
+        rows = [(loop, "", [("paper defaults", "--", cv.curves[(loop.name, "defaults")], cv.defaults),
+                            ("fitted with it (all loops)", "-", cv.curves[(loop.name, "fitted")], cv.fitted),
+                            ("predicted without it", "-.", cv.curves[(loop.name, "predicted")], cv.predicted)])
+                for loop in loops]
+        title = "Leave-one-loop-out cross-validation (McAlister et al. 1982, modified ONERA model)"
+    ident.plot_rows(rows, path, title if rows else "")
 
 
 def plot_polars(cv: CrossValidation, path: str):
@@ -518,9 +577,11 @@ def plot_polars(cv: CrossValidation, path: str):
 # --------------------------------------------------------------------------- command line
 
 
-def shipped_loop_specs(coefs=ident.COEFFICIENTS) -> list:
-    return [",".join(f"data={DATA_DIR / f'frame{f}_{c}.csv'}" for c in coefs)
-            + f",name={f},mach={m},k={k},mean=15,amplitude=10,motion=sin" for f, m, k in SHIPPED_FRAMES]
+def shipped_loop_specs(coefs=ident.COEFFICIENTS, frames=SHIPPED_FRAMES) -> list:
+    """--loop specs of shipped frames: (frame, M, k) at 15 + 10 sin, or (frame, M, k, mean, amplitude)."""
+    return [",".join(f"data={DATA_DIR / f'frame{f[0]}_{c}.csv'}" for c in coefs)
+            + f",name={f[0]},mach={f[1]},k={f[2]},mean={f[3] if len(f) > 3 else 15:g},"
+              f"amplitude={f[4] if len(f) > 3 else 10:g},motion=sin" for f in frames]
 
 
 def build_parser():
@@ -528,7 +589,13 @@ def build_parser():
         prog=PROG,
         description="Leave-one-loop-out cross-validation of a joint, regularized fit of the ONERA stall "
                     "coefficients and the static stall region (docs/airfoils.md, section 6).",
-        epilog="""Without --loop: the shipped McAlister et al. (1982) frames 9217, 9214, 9213 with CL, CM, CD.
+        epilog="""Without --loop: the shipped McAlister et al. (1982) frames 9217, 9214, 9213 with CL, CM, CD are
+left out in turn, and the shipped frames 9208, 9218, 9210, 9221, 9222, 9223, 9302, 9307 are
+training-only loops (in every fit, never left out; --no-extra: none, the three-loop protocol). With
+--loop, the training-only loops are the --train-loop ones only. --exclude-near DK (the strict
+variant): a fold also leaves out the training loops within Delta k < DK of its left-out loop at the
+same mean angle (within 1 deg). While the static stall region is fitted, every loop's Mach number
+must be within 0.015 of 0.29 (one fitted static set; docs/airfoils.md, section 6).
 Loop keys as for scripts/identify (data=, mach, k, mean, amplitude, motion, semichord, name); the
 static stall region is Appendix I's NACA 0012, so airfoil must be naca0012 while it is fitted.
 
@@ -538,7 +605,15 @@ Progress: one step per residual evaluation (every loop of a fit run once); the t
 """)
     ap.add_argument("--cross-validate", action="store_true", required=True,
                     help="run the leave-one-loop-out cross-validation (this mode)")
-    ap.add_argument("--loop", action="append", default=[], metavar="LOOP", help="a measured loop; repeatable (>= 2)")
+    ap.add_argument("--loop", action="append", default=[], metavar="LOOP",
+                    help="a measured loop, left out in turn; repeatable (>= 2)")
+    ap.add_argument("--train-loop", action="append", default=[], metavar="LOOP",
+                    help="a training-only loop: in every fold's fit, never left out; repeatable")
+    ap.add_argument("--no-extra", action="store_true",
+                    help="no training-only loops (the shipped three-loop protocol)")
+    ap.add_argument("--exclude-near", type=float, default=0.0, metavar="DK",
+                    help="strict variant: a fold leaves out the training loops with |k - k_out| < DK at the "
+                         "left-out loop's mean angle (>= 0; 0 none)")
     ap.add_argument("--coefficients", default="cl,cm,cd", help="measured coefficients used")
     ap.add_argument("--no-static", action="store_true", help="fit the ONERA coefficients only (Appendix I as it is)")
     ap.add_argument("--prior-scale", type=float, default=1.0,
@@ -558,6 +633,8 @@ Progress: one step per residual evaluation (every loop of a fit run once); the t
                     help="folder of the fitted polar tables and the start values of the fit of all loops")
     ap.add_argument("--summary", default="out/identify_cv.json", help="summary JSON written here")
     ap.add_argument("--plot", default="out/identify_cv.png", help="loops PNG written here; '' for none")
+    ap.add_argument("--train-plot", default="out/identify_cv_train.png",
+                    help="training-only loops PNG written here (when there are any); '' for none")
     ap.add_argument("--polar-plot", default="out/identify_cv_polar.png", help="static polars PNG; '' for none")
     return ap
 
@@ -569,6 +646,9 @@ def check_arguments(ap, args):
     ap.check_at_least("--steps-per-cycle", args.steps_per_cycle, 1)
     ap.check_positive("--speed-of-sound", args.speed_of_sound, "m/s")
     ap.check_at_least("--max-nfev", args.max_nfev, 1)
+    ap.check_positive("--exclude-near", args.exclude_near, allow_zero=True)
+    if args.no_extra and args.train_loop:
+        ap.bad("--no-extra", "given with --train-loop: drop one of them")
     keep = [c.strip().lower() for c in args.coefficients.split(",") if c.strip()]
     if not keep or any(c not in ident.COEFFICIENTS for c in keep):
         ap.bad("--coefficients", f"{args.coefficients!r}: a comma-separated list of cl, cm, cd")
@@ -583,31 +663,41 @@ def check_arguments(ap, args):
                                                                 and weights[c.strip().lower()] > 0):
             ap.bad("--weights", f"{item!r}: expected cl=, cm= or cd= a number > 0")
     specs = args.loop or shipped_loop_specs()
-    try:
-        loops = [ident.parse_loop(s, {"semichord": 0.2}) for s in specs]
-    except ident.IdentifyError as e:
-        ap.bad("--loop", str(e).removeprefix("--loop").lstrip(": "))
+    train_specs = args.train_loop or ([] if args.loop or args.no_extra else shipped_loop_specs(frames=EXTRA_FRAMES))
+    parsed = {}
+    for option, given in (("--loop", specs), ("--train-loop", train_specs)):
+        try:
+            parsed[option] = [ident.parse_loop(s, {"semichord": 0.2}) for s in given]
+        except ident.IdentifyError as e:
+            ap.bad(option, str(e).removeprefix("--loop").lstrip(": "))
+    loops, train = parsed["--loop"], parsed["--train-loop"]
     if len(loops) < 2:
         ap.bad("--loop", f"{len(loops)} loop given: cross-validation needs at least 2")
-    if len({l.name for l in loops}) != len(loops):
-        ap.bad("--loop", "two loops have the same name (give name=)")
-    for l in loops:
-        l.points = {c: v for c, v in l.points.items() if c in keep}
-        if not l.points:
-            ap.bad("--coefficients", f"loop {l.name}: none of {args.coefficients} measured")
-        if not args.no_static and l.airfoil != "naca0012":
-            ap.bad("--loop", f"loop {l.name}: airfoil = {l.airfoil}; the fitted static stall region is the "
-                             "NACA 0012 of Appendix I (give --no-static for another airfoil)")
+    names = [l.name for l in loops + train]
+    if len(set(names)) != len(names):
+        ap.bad("--train-loop" if len({l.name for l in loops}) == len(loops) else "--loop",
+               f"two loops have the same name {sorted(n for n in set(names) if names.count(n) > 1)[0]!r} (give name=)")
+    for option, group in (("--loop", loops), ("--train-loop", train)):
+        for l in group:
+            l.points = {c: v for c, v in l.points.items() if c in keep}
+            if not l.points:
+                ap.bad("--coefficients", f"loop {l.name}: none of {args.coefficients} measured")
+            if not args.no_static and l.airfoil != "naca0012":
+                ap.bad(option, f"loop {l.name}: airfoil = {l.airfoil}; the fitted static stall region is the "
+                               "NACA 0012 of Appendix I (give --no-static for another airfoil)")
+            if not args.no_static and abs(l.mach - M_REF) > MACH_WINDOW + 1e-12:
+                ap.bad(option, f"loop {l.name}: mach = {l.mach:g} is more than {MACH_WINDOW:g} from {M_REF:g}, "
+                               "where the one fitted static stall region applies (give --no-static)")
     ap.arguments_checked()
     if not pathlib.Path(args.fmu).is_file():
         ap.bad("--fmu", f"{args.fmu}: no FMU there (build it with scripts/build-fmu)")
-    return loops, weights
+    return loops, train, weights
 
 
 def main(argv=None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
-    loops, weights = check_arguments(ap, args)
+    loops, train, weights = check_arguments(ap, args)
     out_dir = pathlib.Path(args.out_dir)
     try:
         def log(text):  # every fit writes its own table: the FMU's note on reading each one is noise
@@ -619,17 +709,17 @@ def main(argv=None) -> int:
             out_dir.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(prefix="identify_cv_") as tmp:
                 runner = TableRunner(model, tmp)
-                present = sorted({c for l in loops for c in l.points}, key=ident.COEFFICIENTS.index)
+                present = sorted({c for l in loops + train for c in l.points}, key=ident.COEFFICIENTS.index)
                 setup = make_setup(model, present, not args.no_static, args.prior_scale, weights, args.n_eff)
                 with Progress((len(loops) + 1) * args.max_nfev, "cross-validate", "evaluations") as progress:
                     cv = cross_validate(runner, loops, setup, branches=args.branches, progress=progress,
-                                        max_nfev=args.max_nfev)
+                                        train=train, exclude_near_k=args.exclude_near, max_nfev=args.max_nfev)
                 print_table(cv)
                 start = {n: v for n, v in cv.fit_all.values.items() if n in ident.GROUP_OF}
                 start["model"] = ident.ENUMS["model"][args.model]
                 if setup.static:
                     static = {n: cv.fit_all.values[n] for n in POLAR_PARAMS}
-                    for mach in sorted({l.mach for l in loops}):
+                    for mach in sorted({l.mach for l in loops + train}):
                         path = write_polar(out_dir / f"polar_fitted_M{mach:g}.csv", mach, static)
                         print(f"fitted static polar at M = {mach:g}: {path}")
                     mach = loops[0].mach
@@ -647,6 +737,10 @@ def main(argv=None) -> int:
                 pathlib.Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
                 plot_loops(cv, loops, args.plot)
                 print(f"plot: {args.plot}")
+            if args.train_plot and train:
+                pathlib.Path(args.train_plot).parent.mkdir(parents=True, exist_ok=True)
+                plot_loops(cv, loops, args.train_plot, train)
+                print(f"training loops plot: {args.train_plot}")
             if args.polar_plot and setup.static:
                 pathlib.Path(args.polar_plot).parent.mkdir(parents=True, exist_ok=True)
                 plot_polars(cv, args.polar_plot)
