@@ -816,7 +816,8 @@ def plot_rows(rows, path: str, title: str = ""):
             ax.legend(fontsize=7)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    # the title keeps a fixed 0.45 in above the panels, however many rows there are
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / fig.get_figheight()) if title else None)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

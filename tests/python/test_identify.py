@@ -171,9 +171,9 @@ def test_identification_recovers_known_coefficients_petot_and_noise_free(fmu_pat
                 assert all(abs(e) < 5e-3 for e in errors.values()), errors
 
 
-def mcalister_loop(frame, mach, k, coefs=("cl",)):
+def mcalister_loop(frame, mach, k, coefs=("cl",), mean=15, amplitude=10):
     files = ",".join(f"data={DATA / f'frame{frame}_{c}.csv'}" for c in coefs)
-    return ident.parse_loop(f"{files},name={frame},mach={mach},k={k},mean=15,amplitude=10,motion=sin",
+    return ident.parse_loop(f"{files},name={frame},mach={mach},k={k},mean={mean},amplitude={amplitude},motion=sin",
                             {"semichord": 0.2})
 
 
@@ -353,11 +353,14 @@ def _poisoned_copy(loop):
 
 
 def test_cross_validation_never_shows_the_left_out_loop_to_its_fold(loop_model, tmp_path):
-    """(e) Structurally: every fold's fit receives exactly the other loops (by identity, and none of the
-    left-out loop's point arrays); and behaviourally: with one loop's measured values poisoned (x 10), the
-    fold that leaves it out gives bit-identical parameters, while the folds that use it change (so the check
-    can fail). Small fits (two parameters, CL only) keep it fast."""
+    """(e) With a training-only loop (9208, the repeat of 9217's condition): structurally, every fold's fit
+    receives exactly the other loops and the training loop (by identity, and none of the left-out loop's
+    point arrays); behaviourally, with one left-out loop's measured values poisoned (x 10), the fold that
+    leaves it out gives bit-identical parameters, while the folds that use it change (so the check can
+    fail); poisoning the training loop changes every fold (it takes part in each) and no prediction is
+    made of it. Small fits (two parameters, CL only) keep it fast."""
     loops = [mcalister_loop(*f) for f in FRAMES]
+    train = [mcalister_loop("9208", 0.280, 0.097, mean=15, amplitude=9.9)]
     runner = cv.TableRunner(loop_model, tmp_path)
     setup = cv.make_setup(loop_model, ("cl",))
     setup.onera, setup.static = ["lift_r0"], ["lift_drop"]
@@ -368,20 +371,40 @@ def test_cross_validation_never_shows_the_left_out_loop_to_its_fold(loop_model, 
         return cv.joint_fit(runner_, fit_loops, setup_, **options)
 
     quiet = {"log": lambda *_: None}
-    result = cv.cross_validate(runner, loops, setup, fit=spy, max_nfev=4, **quiet)
-    assert [l.name for l in received[0]] == [l.name for l in loops]  # the fit of all loops
+    result = cv.cross_validate(runner, loops, setup, fit=spy, max_nfev=3, train=train, **quiet)
+    assert received[0] == loops + train  # the fit of all loops
     for out, got in zip(loops, received[1:]):
-        assert [l for l in got] == [l for l in loops if l is not out], out.name
+        assert got == [l for l in loops if l is not out] + train, out.name
         arrays = {id(x) for l in got for pair in l.points.values() for x in pair}
         assert not arrays & {id(x) for pair in out.points.values() for x in pair}, out.name
-    assert set(result.predicted) == {(l.name, "cl") for l in loops}
+    assert set(result.predicted) == {(l.name, "cl") for l in loops}  # training loops are not predicted
+    assert result.train == ["9208"] and ("9208", "cl") in result.fitted
 
     poisoned = [_poisoned_copy(l) if l.name == "9213" else l for l in loops]
-    again = cv.cross_validate(runner, poisoned, setup, max_nfev=4, **quiet)
+    again = cv.cross_validate(runner, poisoned, setup, max_nfev=3, train=train, **quiet)
     assert again.folds["9213"].values == result.folds["9213"].values
     assert again.predicted[("9213", "cl")] > 5 * result.predicted[("9213", "cl")]  # it is judged on its data
     for other in ("9217", "9214"):
         assert again.folds[other].values != result.folds[other].values, other
+    bad_train = cv.cross_validate(runner, loops, setup, max_nfev=3, train=[_poisoned_copy(train[0])], **quiet)
+    for out in ("9217", "9214", "9213"):
+        assert bad_train.folds[out].values != result.folds[out].values, out
+
+
+def test_strict_variant_leaves_out_the_training_loops_near_the_left_out_one():
+    """(e, strict) --exclude-near 0.02: a fold also drops the training loops within Delta k < 0.02 at the
+    left-out loop's mean angle (1 deg), and keeps those at another mean angle or farther in k; 0 drops none."""
+    L = lambda name, k, mean: ident.Loop(name, 0.29, k, mean, 10.0)
+    loops = [L("9217", 0.098, 15), L("9214", 0.049, 15), L("9213", 0.024, 15)]
+    train = [L("9208", 0.097, 15), L("9210", 0.010, 15), L("9218", 0.151, 14.9), L("9302", 0.096, 9.8),
+             L("9222", 0.024, 9.9), L("near", 0.0295, 15.5)]
+    names = lambda i, dk: [l.name for l in cv.fold_loops(loops, train, i, dk)]
+    everyone = [l.name for l in train]
+    assert names(0, 0.02) == ["9214", "9213"] + [n for n in everyone if n != "9208"]
+    assert names(1, 0.02) == ["9217", "9213"] + [n for n in everyone if n != "near"]  # |0.0295 - 0.049| < 0.02
+    assert names(2, 0.02) == ["9217", "9214"] + [n for n in everyone if n not in ("9210", "near")]
+    for i in range(3):
+        assert names(i, 0.0) == [l.name for j, l in enumerate(loops) if j != i] + everyone
 
 
 def test_identification_runs_keep_the_papers_zero_start():
@@ -401,23 +424,33 @@ def test_cross_validate_command_line(tmp_path, fmu_path):
     exit 0, the table, the summary JSON with every loop's three RMS, the pictures, fitted start values that
     point at a fitted polar file; bad arguments: one line, exit 2."""
     summary, png, polar = tmp_path / "cv.json", tmp_path / "cv.png", tmp_path / "cv_polar.png"
+    train_png = tmp_path / "cv_train.png"
     p = subprocess.run([entry_point("dynstall-identify"), "--cross-validate", "--coefficients", "cl",
                         "--max-nfev", "2", "--steps-per-cycle", "120", "--out-dir", str(tmp_path / "o"),
                         "--summary", str(summary), "--plot", str(png), "--polar-plot", str(polar),
-                        "--fmu", str(fmu_path)], capture_output=True, text=True, timeout=600)
+                        "--train-plot", str(train_png), "--fmu", str(fmu_path)],
+                       capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "mean CL RMS over left-out loops" in p.stdout and "FMU ok: polar_file" not in p.stdout, p.stdout
     s = json.loads(summary.read_text())
     assert set(s["loops"]) == {"9217", "9214", "9213"}
     for loop in s["loops"].values():
         assert set(loop) == {"defaults", "fitted", "predicted"} and all(set(v) == {"cl"} for v in loop.values())
+    assert set(s["training_loops"]) == {f[0] for f in cv.EXTRA_FRAMES}  # the shipped extra frames by default
+    for loop in s["training_loops"].values():
+        assert set(loop) == {"defaults", "fitted"}
     assert set(s["fits"]) == {"all", "without 9217", "without 9214", "without 9213"}
-    assert png.stat().st_size > 10_000 and polar.stat().st_size > 10_000
+    assert set(s["fits"]["without 9217"]["loops"]) == {"9214", "9213"} | set(s["training_loops"])
+    assert png.stat().st_size > 10_000 and polar.stat().st_size > 10_000 and train_png.stat().st_size > 10_000
     start = json.loads((tmp_path / "o" / "fitted_start_values.json").read_text())
     assert start["airfoil"] == 3 and pathlib.Path(start["polar_file"]).is_file()
+    f9217 = f"data={DATA / 'frame9217_cl.csv'},mach=0.29,k=0.098,mean=15,amplitude=10"
     for args, words in ((["--prior-scale", "0"], "--prior-scale"), (["--weights", "cq=1"], "--weights"),
-                        (["--loop", f"data={DATA / 'frame9217_cl.csv'},mach=0.29,k=0.098,mean=15,amplitude=10"],
-                         "at least 2")):
+                        (["--loop", f9217], "at least 2"),
+                        (["--no-extra", "--train-loop", f9217], "--no-extra"),
+                        (["--exclude-near", "-0.1"], "--exclude-near"),
+                        (["--train-loop", f9217.replace("mach=0.29", "mach=0.22")], "mach = 0.22"),
+                        (["--train-loop", f9217 + ",name=9214"], "same name")):
         bad = subprocess.run([entry_point("dynstall-identify"), "--cross-validate", *args],
                              capture_output=True, text=True, timeout=60)
         assert bad.returncode == 2 and words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
@@ -425,12 +458,14 @@ def test_cross_validate_command_line(tmp_path, fmu_path):
 
 @pytest.fixture(scope="module")
 def shipped_cv(fmu_path, tmp_path_factory):
-    """The leave-one-loop-out cross-validation of the shipped frames with the tool's defaults."""
+    """The leave-one-loop-out cross-validation of the shipped frames with the tool's defaults: 9217, 9214,
+    9213 left out in turn, the shipped extra frames (cv.EXTRA_FRAMES) as training-only loops."""
     loops = [ident.parse_loop(s, {"semichord": 0.2}) for s in cv.shipped_loop_specs()]
+    train = [ident.parse_loop(s, {"semichord": 0.2}) for s in cv.shipped_loop_specs(frames=cv.EXTRA_FRAMES)]
     with ident.FmuLoopModel(fmu_path, "modified", steps_per_cycle=240, cycles=4, log=lambda *_: None) as m:
         runner = cv.TableRunner(m, tmp_path_factory.mktemp("cv"))
         result = cv.cross_validate(runner, loops, cv.make_setup(m, ident.COEFFICIENTS), max_nfev=60,
-                                   log=lambda *_: None)
+                                   train=train, log=lambda *_: None)
     cv.print_table(result)
     return result
 
@@ -438,18 +473,24 @@ def shipped_cv(fmu_path, tmp_path_factory):
 @pytest.mark.full
 def test_cross_validated_moment_and_drag_beat_the_paper_on_every_left_out_loop(shipped_cv):
     """(f) McAlister frames 9217, 9214, 9213: every loop's CM and CD predicted by the fit of the other two
-    loops is closer to the measurement (RMS) than the paper's defaults (docs/airfoils.md, section 6)."""
+    loops and the training-only loops is closer to the measurement (RMS) than the paper's defaults
+    (docs/airfoils.md, section 6)."""
+    assert shipped_cv.train == [f[0] for f in cv.EXTRA_FRAMES]
     for (loop, c), value in shipped_cv.predicted.items():
         if c in ("cm", "cd"):
             assert value < shipped_cv.defaults[(loop, c)], (loop, c, value, shipped_cv.defaults[(loop, c)])
 
 
 @pytest.mark.full
-@pytest.mark.xfail(strict=True, reason="issue 16's CL goal is not reached: the left-out CL RMS is 0.256 "
-                                       "(9217), 0.128 (9214), 0.092 (9213) against the defaults' 0.159, "
-                                       "0.130, 0.141; mean 0.159 > 0.12 (docs/airfoils.md, section 6)")
+@pytest.mark.xfail(strict=True, reason="issue 16's CL goal is not reached: with the eight training-only "
+                                       "frames the left-out CL RMS is 0.1594 (9217), 0.1319 (9214), 0.0715 "
+                                       "(9213) against the defaults' 0.1590, 0.1301, 0.1410; mean 0.1209 > "
+                                       "0.12 (docs/airfoils.md, section 6)")
 def test_cross_validation_reaches_the_goal_of_issue_16(shipped_cv):
-    """(f) The goal: every left-out loop predicted better than the defaults in CL, CM and CD, and the mean
-    CL RMS over the left-out loops <= 0.12."""
-    goal = shipped_cv.goal()
-    assert goal["every_left_out_loop_better"] and goal["mean_cl_reached"], goal
+    """(f) The goal (issue 16): every left-out loop predicted better than the defaults in CL, CM and CD, and
+    the mean CL RMS over the left-out loops <= 0.12."""
+    pred, base = shipped_cv.predicted, shipped_cv.defaults
+    worse = {key: (pred[key], base[key]) for key in pred if not pred[key] < base[key]}
+    mean_cl = float(np.mean([pred[(loop, "cl")] for loop in shipped_cv.loops]))
+    assert set(shipped_cv.loops) == {"9217", "9214", "9213"}  # the goal is stated on these
+    assert not worse and mean_cl <= 0.12, (worse, mean_cl)  # 0.12: issue 16's number
