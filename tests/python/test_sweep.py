@@ -435,3 +435,124 @@ def test_wrapper_help_and_spec_check_build_nothing(tmp_path):
                         str(tmp_path / "o")], capture_output=True, text=True, env=ENV, timeout=120)
     assert p.returncode == 2 and p.stderr.startswith("scripts/sweep: error: ") and "vary.wobble" in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "Compiling" not in p.stderr
+
+
+# --------------------------------------------------------------------------- the worker's FMUs, the benchmark
+
+
+def test_stored_fmus_unzip_to_the_same_files():
+    """runner.stored_zip re-packs an FMU with every member stored: the archive holds the same
+    members (names, bytes, times, attributes) as the FMU built, none of them deflated; what is
+    not a ZIP archive is left as it is."""
+    import io
+    import zipfile
+
+    for name in ("DynamicStall.fmu", "AirfoilSection.fmu"):
+        data = (FMU_DIR / name).read_bytes()
+        with zipfile.ZipFile(FMU_DIR / name) as a, zipfile.ZipFile(io.BytesIO(runner.stored_zip(data))) as b:
+            assert a.namelist() == b.namelist()
+            assert any(i.compress_type == zipfile.ZIP_DEFLATED for i in a.infolist())  # else this proves nothing
+            for x, y in zip(a.infolist(), b.infolist()):
+                assert y.compress_type == zipfile.ZIP_STORED
+                assert (x.date_time, x.external_attr) == (y.date_time, y.external_attr)
+                assert a.read(x) == b.read(y), x.filename
+    assert runner.stored_zip(b"not a zip") == b"not a zip"
+
+
+def test_a_case_on_the_workers_fmus_equals_the_tool_on_the_built_ones(tmp_path):
+    """The tool run directly on target/fmu (the deflated FMUs as built) and the runner's case (on
+    its stored copies) give the same summary, bit for bit but for the wall time."""
+    from dynstall.cosim import cli
+
+    s = sp.parse_spec(SPEC)
+    case = s.cases()[0]  # bounded: cg offset 0, no plunge damping
+    assert cli.main(s.argv(case) + ["--out", str(tmp_path), "--fmu-dir", str(FMU_DIR)]) in (0, None)
+    direct = json.loads((tmp_path / "summary.json").read_text())
+    row = runner.run_case("aeroelastic", s.argv(case), {n: (FMU_DIR / n).read_bytes() for n in s.tool.fmus})
+    assert row["status"] == "ok", row["error"]
+    assert row["summary_json"] == _without_runtime(json.dumps(direct, sort_keys=True), row["summary_json"])
+
+
+@pytest.fixture(scope="module")
+def bench_cluster():
+    from dask.distributed import Client
+
+    cluster = driver.local_cluster(2)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def test_the_local_cluster_workers_get_its_config(bench_cluster):
+    """driver.LOCAL_CLUSTER_CONFIG reaches the worker processes of driver.local_cluster (which
+    the sweep and the benchmark use), and leaves this process's config as it was."""
+    import dask
+
+    keys = list(driver.LOCAL_CLUSTER_CONFIG)
+    got = bench_cluster.run(lambda: [dask.config.get(k) for k in keys])
+    assert len(got) == 2
+    for values in got.values():
+        assert values == list(driver.LOCAL_CLUSTER_CONFIG.values())
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # the package default, here
+
+
+def test_bench_accounts_a_dask_run(bench_cluster):
+    """The accounting of a real run of 4 tiny cases on 2 workers, against what must hold whatever
+    the load: busy = the rows' seconds; a case's thread CPU <= its wall time <= the span; the
+    cases ran on the cluster's worker processes (their pids), 4 in all; a worker process's CPU
+    >= the CPU of the cases it ran; the tail lies within the span; work + overhead = all the
+    CPU metered outside the idle ones."""
+    import os
+
+    from dynstall.sweep import bench
+
+    s = sp.parse_spec(bench._spec(0.0314, 4, 0.0))
+    fmus = {n: (FMU_DIR / n).read_bytes() for n in s.tool.fmus}
+    pids = list(bench_cluster.run(os.getpid).values())
+    shipped = bench_cluster.scatter(fmus, broadcast=True, hash=False)
+    meter = bench.CpuMeter({}, {"worker": pids, "idle other": [os.getpid()]})
+    a, rows = bench._dask_run(bench_cluster, s, shipped, meter, 2)
+    assert a["cases"] == 4 and sum(a["cases_per_worker"]) == 4
+    assert sorted(r["case"] for r in rows) == [0, 1, 2, 3]
+    stamps = a["stamps"]  # times from the first submit
+    assert {st["pid"] for st in stamps} <= set(pids)
+    assert a["busy_s"] == sum(r["seconds"] for r in rows)
+    for st, r in zip(stamps, rows):
+        assert 0 < st["cpu_s"] <= st["end"] - st["start"] + 0.01
+        assert r["seconds"] <= st["end"] - st["start"] <= a["wall_s"]
+    for pid in pids:
+        ran = sum(st["cpu_s"] for st in stamps if st["pid"] == pid)
+        assert a["cpu_s"][f"worker {pid}"] >= ran - 0.01
+    assert 0 <= a["tail_s"] <= a["wall_s"]
+    assert a["work_cpu_s"] == pytest.approx(sum(st["cpu_s"] for st in stamps))
+    metered = sum(v for k, v in a["cpu_s"].items() if not k.startswith("idle "))
+    assert a["work_cpu_s"] + a["overhead_cpu_s"] == pytest.approx(metered)
+    assert a["idle_others_cpu_s"] == pytest.approx(a["cpu_s"][f"idle other {os.getpid()}"])
+
+
+def test_bench_cpu_bound_speedup_closed_form():
+    """t1 = max(W1, (W1 + O1)/2), t2 = max(the busiest worker's work, (W2 + O2)/2): 10 s of work,
+    none of overhead, on one worker; the same 10 s split 6/4 on two with 2 s of overhead: t2 =
+    max(6, 6) = 6, speed-up 10/6; split 5/5 with no overhead: 2 exactly."""
+    from dynstall.sweep.bench import cpu_bound_speedup
+
+    one = {"work_cpu_s": 10.0, "overhead_cpu_s": 0.0, "largest_worker_work_s": 10.0}
+    assert cpu_bound_speedup(one, {"work_cpu_s": 10.0, "overhead_cpu_s": 2.0, "largest_worker_work_s": 6.0}) \
+        == pytest.approx(10 / 6)
+    assert cpu_bound_speedup(one, {"work_cpu_s": 10.0, "overhead_cpu_s": 0.0, "largest_worker_work_s": 5.0}) == 2.0
+    assert cpu_bound_speedup(one, {"work_cpu_s": 10.0, "overhead_cpu_s": 6.0, "largest_worker_work_s": 5.0}) \
+        == pytest.approx(10 / 8)
+
+
+def test_bench_bad_arguments_are_one_line_exit_2(capsys):
+    from dynstall.sweep import bench
+
+    for argv, words in ((["--cases", "1"], "--cases"), (["--idle", "-1"], "--idle"), (["--repeats", "0"], "--repeats")):
+        with pytest.raises(SystemExit) as e:
+            bench.main(argv)
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err, err

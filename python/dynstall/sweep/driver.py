@@ -153,14 +153,37 @@ def read_results(path) -> tuple[list[dict], dict]:
 # --------------------------------------------------------------------------- the cluster
 
 
+#: Dask settings of the LocalCluster (its scheduler, nannies and workers get them): the periodic
+#: work of an idle server, which took 0.10 of a core with 2 workers (the statistical profiler
+#: sampling the worker's threads every 10 ms for the dashboard's Profile page, the event-loop
+#: health tick every 20 ms, the memory monitor every 100 ms, the system monitor every 500 ms),
+#: down to 0.02 (docs/performance.md, "Dask sweeps"). A case is seconds to minutes of one
+#: thread's work holding little memory: checks once a second are soon enough.
+LOCAL_CLUSTER_CONFIG: dict = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
+
+def local_cluster(n: int, dashboard: str | None = None):
+    """The LocalCluster of a sweep: `n` worker processes of one thread each (a case redirects its
+    process's output and runs the FMUs in-process: one case per process at a time)."""
+    import dask
+    from dask.distributed import LocalCluster
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard or None,
+                            silence_logs=40)
+
+
 def start_client(args):
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     if args.scheduler:
         return Client(args.scheduler, timeout="30s"), None
-    n = args.workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=args.dashboard or None, silence_logs=40)
+    cluster = local_cluster(args.workers or os.cpu_count() or 1, args.dashboard)
     return Client(cluster), cluster
 
 

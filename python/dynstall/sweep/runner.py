@@ -17,6 +17,7 @@ import pathlib
 import shutil
 import tempfile
 import time
+import zipfile
 
 from .spec import TOOLS
 
@@ -24,15 +25,36 @@ from .spec import TOOLS
 _FMU_DIRS: dict[str, pathlib.Path] = {}
 
 
+def stored_zip(data: bytes) -> bytes:
+    """The same archive with every member stored (not deflated): the same files, names, times and
+    attributes, so the FMU unzipped from it is the same, byte for byte — but unzipping it, which
+    every case does for each FMU and trajectory (dynstall.cosim.master), is a copy instead of an
+    inflate (docs/performance.md, "Dask sweeps"). Bytes that are not a ZIP archive come back as
+    they are."""
+    try:
+        src = zipfile.ZipFile(io.BytesIO(data))
+    except zipfile.BadZipFile:
+        return data
+    out = io.BytesIO()
+    with src, zipfile.ZipFile(out, "w", compression=zipfile.ZIP_STORED) as dst:
+        for info in src.infolist():
+            copy = zipfile.ZipInfo(info.filename, date_time=info.date_time)
+            copy.external_attr, copy.create_system, copy.comment = info.external_attr, info.create_system, info.comment
+            copy.compress_type = zipfile.ZIP_STORED
+            dst.writestr(copy, src.read(info))
+    return out.getvalue()
+
+
 def fmu_dir_for(fmus: dict[str, bytes]) -> pathlib.Path:
-    """A worker-local folder holding these FMUs (written once per process and content)."""
+    """A worker-local folder holding these FMUs (written once per process and content, as
+    `stored_zip` archives)."""
     digest = hashlib.sha256(b"".join(hashlib.sha256(fmus[n]).digest() + n.encode() for n in sorted(fmus))).hexdigest()
     d = _FMU_DIRS.get(digest)
     if d is None or not all((d / n).is_file() for n in fmus):
         d = pathlib.Path(tempfile.mkdtemp(prefix=f"dynstall-sweep-fmus-{digest[:12]}-"))
         for name, data in fmus.items():
             (d / name).parent.mkdir(parents=True, exist_ok=True)
-            (d / name).write_bytes(data)
+            (d / name).write_bytes(stored_zip(data))
         _FMU_DIRS[digest] = d
     return d
 
