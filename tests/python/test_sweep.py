@@ -534,17 +534,21 @@ def test_bench_accounts_a_dask_run(bench_cluster):
 
 
 def test_bench_cpu_bound_speedup_closed_form():
-    """t1 = max(W1, (W1 + O1)/2), t2 = max(the busiest worker's work, (W2 + O2)/2): 10 s of work,
-    none of overhead, on one worker; the same 10 s split 6/4 on two with 2 s of overhead: t2 =
-    max(6, 6) = 6, speed-up 10/6; split 5/5 with no overhead: 2 exactly."""
+    """t1 = max(W1, (W1 + O1)/2), t2 = max(ceil(n/2) W2/n, (W2 + O2)/2) on 2 cores: 24 cases of
+    10 s of work in all, no overhead, on one worker; on two: no overhead, 2 exactly; 2 s of
+    overhead, t2 = 6, 10/6; 6 s, t2 = 8; 5 cases (no overhead): the busiest worker runs 3 of
+    them, t2 = 6; a one-worker overhead above its work: t1 = (W1 + O1)/2."""
     from dynstall.sweep.bench import cpu_bound_speedup
 
-    one = {"work_cpu_s": 10.0, "overhead_cpu_s": 0.0, "largest_worker_work_s": 10.0}
-    assert cpu_bound_speedup(one, {"work_cpu_s": 10.0, "overhead_cpu_s": 2.0, "largest_worker_work_s": 6.0}) \
-        == pytest.approx(10 / 6)
-    assert cpu_bound_speedup(one, {"work_cpu_s": 10.0, "overhead_cpu_s": 0.0, "largest_worker_work_s": 5.0}) == 2.0
-    assert cpu_bound_speedup(one, {"work_cpu_s": 10.0, "overhead_cpu_s": 6.0, "largest_worker_work_s": 5.0}) \
-        == pytest.approx(10 / 8)
+    def run(n, workers, work, overhead):
+        return {"cases": n, "workers": workers, "work_cpu_s": work, "overhead_cpu_s": overhead}
+
+    one = run(24, 1, 10.0, 0.0)
+    assert cpu_bound_speedup(one, run(24, 2, 10.0, 0.0)) == 2.0
+    assert cpu_bound_speedup(one, run(24, 2, 10.0, 2.0)) == pytest.approx(10 / 6)
+    assert cpu_bound_speedup(one, run(24, 2, 10.0, 6.0)) == pytest.approx(10 / 8)
+    assert cpu_bound_speedup(run(5, 1, 10.0, 0.0), run(5, 2, 10.0, 0.0)) == pytest.approx(10 / 6)
+    assert cpu_bound_speedup(run(24, 1, 10.0, 14.0), run(24, 2, 10.0, 0.0)) == pytest.approx(12 / 5)
 
 
 def test_bench_bad_arguments_are_one_line_exit_2(capsys):
@@ -556,3 +560,14 @@ def test_bench_bad_arguments_are_one_line_exit_2(capsys):
         assert e.value.code == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and words in err, err
+
+
+def test_parquet_rewrites_take_at_most_their_share():
+    """During a sweep results.parquet is rewritten every PARQUET_EVERY_S (5 s) while that is cheap,
+    and less often when a rewrite is slow (many rows): the time spent writing, write/(write +
+    wait), never exceeds PARQUET_SHARE (5 %), and never waits less than 5 s."""
+    for w in (0.0, 0.01, 0.25, 0.9, 3.0, 60.0):
+        wait = driver.parquet_interval(w)
+        assert wait >= driver.PARQUET_EVERY_S == 5.0
+        assert w / (w + wait) <= driver.PARQUET_SHARE == 0.05
+    assert driver.parquet_interval(0.1) == 5.0 and driver.parquet_interval(0.9) == pytest.approx(18.0)

@@ -24,8 +24,9 @@ seconds of each process over the run, this process split by thread):
   heartbeats), multiprocessing's resource tracker; per case and as a fraction of the work;
 - busy: the sum of the rows' `seconds` against the wall span (workers x span);
 - tail: from the first worker going idle (its last case ended) to the last result;
-- the speed-up these CPU seconds imply on 2 free cores (CPU-bound, no waits):
-  t1 = max(W1, (W1 + O1) / 2), t2 = max((W2 + O2) / 2, the largest worker's work), bound t1 / t2.
+- the speed-up these CPU seconds imply on 2 free cores (CPU-bound, no waits, cases dealt as
+  workers free up): t1 = max(W1, (W1 + O1) / 2), t2 = max((W2 + O2) / 2, ceil(n / 2) W2 / n),
+  bound t1 / t2 (`cpu_bound_speedup`).
 
 Plus the per-case overhead of Dask on --tiny-cases tiny cases against the same function
 (`runner.run_case`) in a plain loop in this process: (t_dask - t_loop) / cases.
@@ -183,11 +184,15 @@ def account(rows: list[dict], stamps: list[dict], cpu: dict[str, float], t_submi
 
 
 def cpu_bound_speedup(one: dict, two: dict, cores: int = 2) -> float:
-    """The speed-up of `two` over `one` (accounts) that their CPU seconds allow on `cores` free
-    cores, CPU-bound with no waits: a run takes at least its busiest worker's work and at least
-    all its CPU spread over the cores; the one-worker run's overhead runs beside its worker."""
+    """The speed-up of run `two` over run `one` (accounts) that their CPU seconds allow on `cores`
+    free cores, CPU-bound with no waits. A run takes at least all its CPU (work and overhead)
+    spread over the cores, and at least what its busiest worker must do: the cases are dealt to
+    the workers as they finish, so on equal cores one ends with ceil(cases / workers) cases of the
+    mean CPU (the tail of a sweep with few cases per worker). The one-worker run's overhead runs
+    beside its worker, on the other core."""
     t1 = max(one["work_cpu_s"], (one["work_cpu_s"] + one["overhead_cpu_s"]) / cores)
-    t2 = max(two["largest_worker_work_s"], (two["work_cpu_s"] + two["overhead_cpu_s"]) / cores)
+    busiest = -(-two["cases"] // two["workers"]) * two["work_cpu_s"] / two["cases"]
+    t2 = max(busiest, (two["work_cpu_s"] + two["overhead_cpu_s"]) / cores)
     return t1 / t2
 
 
@@ -298,7 +303,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=0.5, help="speed-up: simulated time per case, s")
     p.add_argument("--tiny-cases", type=int, default=20, help="overhead: cases per run")
     p.add_argument("--tiny-duration", type=float, default=0.0314, help="overhead: simulated time per case, s")
-    p.add_argument("--repeats", type=int, default=3, help="runs of each measurement (the median is reported)")
+    p.add_argument("--repeats", type=int, default=5, help="runs of each measurement (the median is reported)")
     p.add_argument("--idle", type=float, default=3.0, help="s of an idle period measured first (what the idle "
                                                            "clusters and pools burn), 0 for none")
     p.add_argument("--out", default="out/bench/sweep.json", help="the JSON written")

@@ -150,6 +150,18 @@ def read_results(path) -> tuple[list[dict], dict]:
     return table.to_pylist(), meta
 
 
+#: results.parquet is rewritten from the rows at most this often during a sweep (s) ...
+PARQUET_EVERY_S = 5.0
+#: ... and so that rewriting it takes at most this share of the client's time (a sweep of
+#: thousands of rows: 4500 rows of the extended Table 3's size take 0.9 s to write)
+PARQUET_SHARE = 0.05
+
+
+def parquet_interval(write_s: float) -> float:
+    """The time until the next rewrite of results.parquet after one that took `write_s`."""
+    return max(PARQUET_EVERY_S, write_s / PARQUET_SHARE)
+
+
 # --------------------------------------------------------------------------- the cluster
 
 
@@ -237,7 +249,7 @@ def run(spec, args, out: pathlib.Path) -> int:
                 futures[f] = (i, c)
             from dask.distributed import as_completed
 
-            last_write = time.monotonic()
+            last_write, write_every = time.monotonic(), PARQUET_EVERY_S
             with open(out / ROWS, "a") as sink, \
                     Progress(len(todo), f"{PROG}: {spec.tool.name}", "cases", every_s=10.0) as progress:
                 for f in as_completed(futures):
@@ -255,9 +267,11 @@ def run(spec, args, out: pathlib.Path) -> int:
                     rows.append(rec)
                     progress.note(f"{sum(x['status'] != 'ok' for x in rows)} not ok")
                     progress.update()
-                    if time.monotonic() - last_write > 5.0:
+                    if time.monotonic() - last_write > write_every:
+                        t0 = time.monotonic()
                         write_parquet(out, rows, metadata)
                         last_write = time.monotonic()
+                        write_every = parquet_interval(last_write - t0)
         finally:
             client.close()
             if cluster is not None:
