@@ -571,3 +571,16 @@ def test_parquet_rewrites_take_at_most_their_share():
         assert wait >= driver.PARQUET_EVERY_S == 5.0
         assert w / (w + wait) <= driver.PARQUET_SHARE == 0.05
     assert driver.parquet_interval(0.1) == 5.0 and driver.parquet_interval(0.9) == pytest.approx(18.0)
+
+
+def test_bench_overhead_limit_closed_form():
+    """W2/t2: 24 cases, 10 s of work, 2 s of overhead on 2 cores: t2 = 6, 10/6 = 2/(1 + 0.2);
+    no overhead, 5 cases: the tail, t2 = 3 cases of 2 s, 10/6; and the bound is that limit
+    times W1/W2 (12 s of work on one worker, 10 on two)."""
+    from dynstall.sweep.bench import cpu_bound_speedup, overhead_limit
+
+    two = {"cases": 24, "workers": 2, "work_cpu_s": 10.0, "overhead_cpu_s": 2.0}
+    assert overhead_limit(two) == pytest.approx(2 / 1.2)
+    assert overhead_limit({"cases": 5, "workers": 2, "work_cpu_s": 10.0, "overhead_cpu_s": 0.0}) == pytest.approx(10 / 6)
+    one = {"cases": 24, "workers": 1, "work_cpu_s": 12.0, "overhead_cpu_s": 1.0}
+    assert cpu_bound_speedup(one, two) == pytest.approx(overhead_limit(two) * 12.0 / 10.0)

@@ -191,9 +191,21 @@ def cpu_bound_speedup(one: dict, two: dict, cores: int = 2) -> float:
     mean CPU (the tail of a sweep with few cases per worker). The one-worker run's overhead runs
     beside its worker, on the other core."""
     t1 = max(one["work_cpu_s"], (one["work_cpu_s"] + one["overhead_cpu_s"]) / cores)
-    busiest = -(-two["cases"] // two["workers"]) * two["work_cpu_s"] / two["cases"]
-    t2 = max(busiest, (two["work_cpu_s"] + two["overhead_cpu_s"]) / cores)
-    return t1 / t2
+    return t1 / _cpu_bound_time(two, cores)
+
+
+def _cpu_bound_time(run: dict, cores: int) -> float:
+    busiest = -(-run["cases"] // run["workers"]) * run["work_cpu_s"] / run["cases"]
+    return max(busiest, (run["work_cpu_s"] + run["overhead_cpu_s"]) / cores)
+
+
+def overhead_limit(two: dict, cores: int = 2) -> float:
+    """The part of `cpu_bound_speedup` that is the overhead's and the tail's: the speed-up of
+    `two` over one worker doing the same work (W2) without overhead, W2 / t2 — 2 / (1 + O2 / W2)
+    for an even number of cases on 2 cores. The rest of the bound is W1 / W2 (when O1 <= W1):
+    how much more CPU the same cases took when two ran at once (the machine: shared caches,
+    clock, what else runs)."""
+    return two["work_cpu_s"] / _cpu_bound_time(two, cores)
 
 
 # --------------------------------------------------------------------------- the runs
@@ -405,8 +417,12 @@ def main(argv=None) -> int:
                for kind in ("dask", "pool")}
     bound = {kind: statistics.median(cpu_bound_speedup(a, b) for a, b in
                                      zip(accounts[f"{kind}1"], accounts[f"{kind}2"])) for kind in ("dask", "pool")}
+    limit = {kind: statistics.median(overhead_limit(b) for b in accounts[f"{kind}2"]) for kind in ("dask", "pool")}
+    inflation = {kind: statistics.median(b["work_cpu_s"] / a["work_cpu_s"] for a, b in
+                                         zip(accounts[f"{kind}1"], accounts[f"{kind}2"])) for kind in ("dask", "pool")}
     tmed = {k: statistics.median(v) for k, v in times.items()}
     result |= {"runs": accounts, "median": med, "speedup_2_over_1": speedup, "cpu_bound_speedup_2_free_cores": bound,
+               "overhead_limit_2_cores": limit, "work_2_over_1": inflation,
                "tiny_runs": times, "tiny_case_loop_s": tmed["loop_tiny_s"] / args.tiny_cases,
                "dask_overhead_per_case_s": (tmed["dask_tiny_s"] - tmed["loop_tiny_s"]) / args.tiny_cases,
                "loadavg": load}
@@ -435,7 +451,12 @@ def report(result: dict, where: str) -> str:
                  f"processes {speedup['pool']:.2f}x: Dask gets {speedup['dask']:.2f} of the {speedup['pool']:.2f} "
                  f"the machine gives ({100 * speedup['dask'] / speedup['pool']:.0f} %)")
     lines.append(f"speed-up the CPU seconds allow on 2 free cores: Dask {bound['dask']:.2f}x, bare processes "
-                 f"{bound['pool']:.2f}x")
+                 f"{bound['pool']:.2f}x (medians per repeat), of which")
+    limit, inflation = result["overhead_limit_2_cores"], result["work_2_over_1"]
+    lines.append(f"  the overhead and tail of the 2-worker run, W2/t2 = 2/(1 + O2/W2): Dask {limit['dask']:.2f}x, "
+                 f"bare processes {limit['pool']:.2f}x")
+    lines.append(f"  the work of a case with two at once, W2/W1: Dask {inflation['dask']:.3f}, bare processes "
+                 f"{inflation['pool']:.3f} (the machine: shared caches and clock, the other sessions)")
     lines.append(f"{result['tiny_cases']} tiny cases ({result['tiny_duration_s']:g} s, one trajectory): plain loop "
                  f"{1e3 * result['tiny_case_loop_s']:.1f} ms/case, Dask overhead "
                  f"{1e3 * result['dask_overhead_per_case_s']:.1f} ms/case (wall)")
