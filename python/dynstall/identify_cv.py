@@ -2,8 +2,9 @@
 measured loops, regularized toward the paper's values, with the static stall region of the
 NACA 0012 data taking part, and leave-one-loop-out cross-validation.
 
-    scripts/identify --cross-validate [--loop LOOP ...] [--summary out/identify_cv.json] \\
-                     [--plot out/identify_cv.png] [--polar-plot out/identify_cv_polar.png]
+    scripts/identify --cross-validate [--loop LOOP ...] [--train-loop LOOP ... | --no-extra] \\
+                     [--exclude-near DK] [--summary out/identify_cv.json] [--plot out/identify_cv.png] \\
+                     [--train-plot out/identify_cv_train.png] [--polar-plot out/identify_cv_polar.png]
 
 Without --loop the shipped McAlister et al. (1982) frames 9217, 9214, 9213 are the loops left out in
 turn, and the shipped extra frames (`EXTRA_FRAMES`) are training-only loops: they take part in every
