@@ -494,3 +494,24 @@ def test_cross_validation_reaches_the_goal_of_issue_16(shipped_cv):
     mean_cl = float(np.mean([pred[(loop, "cl")] for loop in shipped_cv.loops]))
     assert set(shipped_cv.loops) == {"9217", "9214", "9213"}  # the goal is stated on these
     assert not worse and mean_cl <= 0.12, (worse, mean_cl)  # 0.12: issue 16's number
+
+
+def test_shipped_frames_are_the_source_repositorys_numbers(tmp_path):
+    """The CSVs of data/mcalister1982/ are what data/mcalister1982/extract_frames.py writes from the .mat
+    files of luizpancini/BL-DSM-JFS-2021 (the source of the digitization), byte for byte; a bad frame
+    argument exits 2 with one line. Skipped where no clone of that repository is at hand."""
+    script = DATA / "extract_frames.py"
+    mirror = pathlib.Path("/work/.mirror/luizpancini+BL-DSM-JFS-2021/repo")
+    if not mirror.is_dir():
+        pytest.skip(f"no clone of luizpancini/BL-DSM-JFS-2021 at {mirror}")
+    frames = sorted({p.name[5:9] for p in DATA.glob("frame*_cl.csv")})
+    assert {f[0] for f in FRAMES} | {f[0] for f in cv.EXTRA_FRAMES} == set(frames)
+    p = subprocess.run([sys.executable, str(script), "--repo", str(mirror), "--out", str(tmp_path), *frames],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    for f in frames:
+        for c in ident.COEFFICIENTS:
+            name = f"frame{f}_{c}.csv"
+            assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
+    bad = subprocess.run([sys.executable, str(script), "92x8"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "92x8" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
