@@ -32,6 +32,8 @@ Plus the per-case overhead of Dask on --tiny-cases tiny cases against the same f
 (`runner.run_case`) in a plain loop in this process: (t_dask - t_loop) / cases.
 
 Medians of --repeats; the load average (os.getloadavg) recorded; everything in --out (JSON).
+A process's CPU comes from the kernel in ticks of 10 ms, a case's thread CPU in nanoseconds: a
+difference of the two (a worker beyond its cases) is good to +-0.01 s per process and run.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ import statistics
 import sys
 import threading
 import time
+import warnings
 
 from ..cli import ArgumentParser, Progress
 from ..paths import FMU_DIR
@@ -327,6 +330,8 @@ def main(argv=None) -> int:
     p.check_positive("--tiny-duration", args.tiny_duration, "s")
     p.check_positive("--idle", args.idle, "s", allow_zero=True)
     p.arguments_checked()
+    # two clusters: the second's scheduler finds the HTTP port 8787 taken and picks another
+    warnings.filterwarnings("ignore", message="Port 8787 is already in use")
     fmus = {n: (FMU_DIR / n).read_bytes() for n in ("DynamicStall.fmu", "AirfoilSection.fmu")}
     big = parse_spec(_spec(args.duration, args.cases, 0.01))
     tiny = parse_spec(_spec(args.tiny_duration, args.tiny_cases, 0.0))
@@ -441,9 +446,9 @@ def report(result: dict, where: str) -> str:
              f"medians of {result['repeats']} repeats:", summary_table(med), "overhead CPU by where it went "
              "(median s per run; 'beyond its cases': the CPU of the processes that ran the cases less the cases'):"]
     for k in RUNS:
-        lines.append(f"  {k}: " + ", ".join(f"{g} {v:.2f}" for g, v in med[k]["cpu_groups_s"].items()
-                                            if g != "work (cases)" and not g.startswith("idle ") and abs(v) >= 0.005)
-                     + f"; idle others {med[k]['idle_others_cpu_s']:.2f}")
+        parts = [f"{g} {v:.2f}" for g, v in med[k]["cpu_groups_s"].items()
+                 if g != "work (cases)" and not g.startswith("idle ") and abs(v) >= 0.005]
+        lines.append(f"  {k}: {', '.join(parts) or 'all below 0.005'}; idle others {med[k]['idle_others_cpu_s']:.2f}")
     if "idle_cpu_per_s" in result:
         lines.append("idle, nothing running (CPU s per s): " + ", ".join(
             f"{k} {v:.3f}" for k, v in result["idle_cpu_per_s"].items() if abs(v) >= 0.0005))
