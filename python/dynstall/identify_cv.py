@@ -110,6 +110,8 @@ ONERA_SIGMA_FRACTION = 0.5
 ERROR_SCALE = {"cl": 0.05, "cm": 0.01, "cd": 0.02}
 #: Independent errors per measured curve (a loop's residuals are correlated over about 1/10 cycle).
 N_EFF = 10
+#: The ONERA models as the figures name them (--model).
+MODEL_TITLES = {"modified": "modified ONERA model", "petot": "Petot's ONERA model"}
 
 
 def lift_slope_per_deg(mach: float) -> float:
@@ -183,6 +185,7 @@ class Setup:
     error_scale: dict = field(default_factory=lambda: dict(ERROR_SCALE))
     n_eff: float = N_EFF
     min_damping: float = ident.MIN_DAMPING_RATIO
+    model: str = "modified"  # the ONERA model fitted (FmuLoopModel.model): "modified" or "petot"
 
     @property
     def names(self) -> list:
@@ -202,7 +205,7 @@ def make_setup(model: ident.FmuLoopModel, coefs_present, static=True, prior_scal
     bounds = {n: ident.ROLE_BOUNDS[ident.role(n)] for n in onera}
     bounds.update(POLAR_BOUNDS)
     return Setup(onera, list(POLAR_PARAMS) if static else [], prior, sigma, bounds,
-                 {**ERROR_SCALE, **(error_scale or {})}, n_eff)
+                 {**ERROR_SCALE, **(error_scale or {})}, n_eff, model=model.model)
 
 
 class TableRunner:
@@ -494,7 +497,7 @@ def summary(cv: CrossValidation) -> dict:
         (per_loop if name in cv.loops else per_train)[name] = {
             what: {c: table[(name, c)] for (l, c) in table if l == name} for what, table in tables}
     return {"loops": per_loop, "training_loops": per_train, "goal": cv.goal(), "parameters": params,
-            "settings": {"error_scale": cv.setup.error_scale, "n_eff": cv.setup.n_eff,
+            "settings": {"model": cv.setup.model, "error_scale": cv.setup.error_scale, "n_eff": cv.setup.n_eff,
                          "min_damping": cv.setup.min_damping, "static_fitted": cv.setup.static,
                          "prior_reference_mach": M_REF, "exclude_near_k": cv.exclude_near_k,
                          "same_mean_deg": SAME_MEAN_DEG},
@@ -538,13 +541,13 @@ def plot_loops(cv: CrossValidation, loops, path: str, train=()):
                  [("paper defaults", "--", cv.curves[(loop.name, "defaults")], cv.defaults),
                   ("fitted (all loops)", "-", cv.curves[(loop.name, "fitted")], cv.fitted)])
                 for loop in train]
-        title = "Training-only loops (McAlister et al. 1982, modified ONERA model)"
+        title = f"Training-only loops (McAlister et al. 1982, {MODEL_TITLES[cv.setup.model]})"
     else:
         rows = [(loop, "", [("paper defaults", "--", cv.curves[(loop.name, "defaults")], cv.defaults),
                             ("fitted with it (all loops)", "-", cv.curves[(loop.name, "fitted")], cv.fitted),
                             ("predicted without it", "-.", cv.curves[(loop.name, "predicted")], cv.predicted)])
                 for loop in loops]
-        title = "Leave-one-loop-out cross-validation (McAlister et al. 1982, modified ONERA model)"
+        title = f"Leave-one-loop-out cross-validation (McAlister et al. 1982, {MODEL_TITLES[cv.setup.model]})"
     ident.plot_rows(rows, path, title if rows else "")
 
 
@@ -569,7 +572,8 @@ def plot_polars(cv: CrossValidation, path: str):
         ax.set_ylabel(f"static {name}")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"Static NACA 0012 polar at M = {M_REF:g}: the stall region the loops constrain")
+    fig.suptitle(f"Static NACA 0012 polar at M = {M_REF:g}: the stall region the loops constrain "
+                 f"({MODEL_TITLES[cv.setup.model]})")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

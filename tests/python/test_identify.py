@@ -18,6 +18,8 @@ import pathlib
 import subprocess
 import sys
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -407,6 +409,29 @@ def test_strict_variant_leaves_out_the_training_loops_near_the_left_out_one():
         assert names(i, 0.0) == [l.name for j, l in enumerate(loops) if j != i] + everyone
 
 
+def test_cross_validation_names_the_model_it_fits(loop_model, monkeypatch, tmp_path):
+    """--model petot: lift_d1 (the d term, which only Petot's model has) is fitted, the summary records
+    the model, and the figures' titles name it (not the modified model's name, whatever --model is)."""
+    from types import SimpleNamespace as NS
+
+    titles = []
+    monkeypatch.setattr(ident, "plot_rows", lambda rows, path, title="": titles.append(title))
+    for name, words in (("modified", "modified ONERA model"), ("petot", "Petot's ONERA model")):
+        setup = cv.make_setup(NS(model=name, defaults=loop_model.defaults), ident.COEFFICIENTS)
+        assert setup.model == name and ("lift_d1" in setup.onera) == (name == "petot"), (name, setup.onera)
+        loop = ident.Loop("L", cv.M_REF, 0.1, 15.0, 10.0)
+        curves = {("L", what): None for what in ("defaults", "fitted", "predicted")}
+        result = cv.CrossValidation(["L"], {}, {}, {}, None, {}, curves, setup)
+        titles.clear()
+        cv.plot_loops(result, [loop], str(tmp_path / "loops.png"))
+        cv.plot_loops(result, [], str(tmp_path / "train.png"), train=[loop])
+        assert len(titles) == 2 and all(words in t for t in titles), titles
+        assert all(other not in t for t in titles for other in cv.MODEL_TITLES.values() if other != words)
+        fit = NS(values=dict(setup.prior), sigma={n: 0.0 for n in setup.names}, loops=["L"], cost_data=0.0,
+                 cost_prior=0.0, iterations=0, nfev=0, seconds=0.0, message="")
+        assert cv.summary(replace(result, fit_all=fit))["settings"]["model"] == name
+
+
 def test_identification_runs_keep_the_papers_zero_start():
     """Issue 16 makes `initial_state` (default steady) a parameter; identification keeps the paper's
     zero start by naming the item `zero` when the FMU has the variable, and sets nothing otherwise."""
@@ -433,7 +458,7 @@ def test_cross_validate_command_line(tmp_path, fmu_path):
     assert p.returncode == 0, p.stdout + p.stderr
     assert "mean CL RMS over left-out loops" in p.stdout and "FMU ok: polar_file" not in p.stdout, p.stdout
     s = json.loads(summary.read_text())
-    assert set(s["loops"]) == {"9217", "9214", "9213"}
+    assert set(s["loops"]) == {"9217", "9214", "9213"} and s["settings"]["model"] == "modified"  # the default
     for loop in s["loops"].values():
         assert set(loop) == {"defaults", "fitted", "predicted"} and all(set(v) == {"cl"} for v in loop.values())
     assert set(s["training_loops"]) == {f[0] for f in cv.EXTRA_FRAMES}  # the shipped extra frames by default
