@@ -481,18 +481,44 @@ def test_cross_validate_command_line(tmp_path, fmu_path):
         assert bad.returncode == 2 and words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
 
 
-@pytest.fixture(scope="module")
-def shipped_cv(fmu_path, tmp_path_factory):
-    """The leave-one-loop-out cross-validation of the shipped frames with the tool's defaults: 9217, 9214,
-    9213 left out in turn, the shipped extra frames (cv.EXTRA_FRAMES) as training-only loops."""
+def cross_validate_shipped(fmu_path, folder, model):
+    """The leave-one-loop-out cross-validation of the shipped frames with the tool's defaults and ONERA
+    model `model`: 9217, 9214, 9213 left out in turn, the shipped extra frames (cv.EXTRA_FRAMES) as
+    training-only loops (as `dynstall-identify --cross-validate --model MODEL`)."""
     loops = [ident.parse_loop(s, {"semichord": 0.2}) for s in cv.shipped_loop_specs()]
     train = [ident.parse_loop(s, {"semichord": 0.2}) for s in cv.shipped_loop_specs(frames=cv.EXTRA_FRAMES)]
-    with ident.FmuLoopModel(fmu_path, "modified", steps_per_cycle=240, cycles=4, log=lambda *_: None) as m:
-        runner = cv.TableRunner(m, tmp_path_factory.mktemp("cv"))
+    with ident.FmuLoopModel(fmu_path, model, steps_per_cycle=240, cycles=4, log=lambda *_: None) as m:
+        runner = cv.TableRunner(m, folder)
         result = cv.cross_validate(runner, loops, cv.make_setup(m, ident.COEFFICIENTS), max_nfev=60,
                                    train=train, log=lambda *_: None)
+    print(f"\n{model} model:")
     cv.print_table(result)
     return result
+
+
+@pytest.fixture(scope="module")
+def shipped_cv(fmu_path, tmp_path_factory):
+    """The modified model's cross-validation of the shipped frames (`cross_validate_shipped`)."""
+    return cross_validate_shipped(fmu_path, tmp_path_factory.mktemp("cv"), "modified")
+
+
+@pytest.fixture(scope="module")
+def shipped_cv_petot(fmu_path, tmp_path_factory):
+    """Petot's model's cross-validation of the shipped frames (`cross_validate_shipped`)."""
+    return cross_validate_shipped(fmu_path, tmp_path_factory.mktemp("cv_petot"), "petot")
+
+
+def assert_goal_of_issue_16(result, model):
+    """Issue 16's goal on a cross-validation of the shipped frames: every left-out loop predicted better
+    than the defaults (the same model at the paper's values, result.defaults: a run nothing was fitted
+    to) in CL, CM and CD, and the mean CL RMS over the left-out loops <= 0.12 (the issue's number)."""
+    assert result.setup.model == model and result.train == [f[0] for f in cv.EXTRA_FRAMES]
+    assert set(result.loops) == {"9217", "9214", "9213"}  # the goal is stated on these
+    pred, base = result.predicted, result.defaults
+    assert set(pred) == {(loop, c) for loop in result.loops for c in ident.COEFFICIENTS}
+    worse = {key: (pred[key], base[key]) for key in pred if not pred[key] < base[key]}
+    mean_cl = float(np.mean([pred[(loop, "cl")] for loop in result.loops]))
+    assert not worse and mean_cl <= 0.12, (worse, mean_cl)  # 0.12: issue 16's number
 
 
 @pytest.mark.full
@@ -512,13 +538,19 @@ def test_cross_validated_moment_and_drag_beat_the_paper_on_every_left_out_loop(s
                                        "(9213) against the defaults' 0.1590, 0.1301, 0.1410; mean 0.1209 > "
                                        "0.12 (docs/airfoils.md, section 6)")
 def test_cross_validation_reaches_the_goal_of_issue_16(shipped_cv):
-    """(f) The goal (issue 16): every left-out loop predicted better than the defaults in CL, CM and CD, and
-    the mean CL RMS over the left-out loops <= 0.12."""
-    pred, base = shipped_cv.predicted, shipped_cv.defaults
-    worse = {key: (pred[key], base[key]) for key in pred if not pred[key] < base[key]}
-    mean_cl = float(np.mean([pred[(loop, "cl")] for loop in shipped_cv.loops]))
-    assert set(shipped_cv.loops) == {"9217", "9214", "9213"}  # the goal is stated on these
-    assert not worse and mean_cl <= 0.12, (worse, mean_cl)  # 0.12: issue 16's number
+    """(f) The goal (issue 16) with the modified model: every left-out loop predicted better than the
+    defaults in CL, CM and CD, and the mean CL RMS over the left-out loops <= 0.12."""
+    assert_goal_of_issue_16(shipped_cv, "modified")
+
+
+@pytest.mark.full
+def test_cross_validation_with_petots_model_reaches_the_goal_of_issue_16(shipped_cv_petot):
+    """(f, Petot) The goal (issue 16) with Petot's model (`--model petot`, where lift_d1 lets the stall
+    state add lift: 9217's vortex overshoot): every left-out loop predicted better than Petot's model at
+    the paper's values in CL, CM and CD, and the mean CL RMS over the left-out loops <= 0.12
+    (docs/airfoils.md, section 6). lift_d1 is fitted."""
+    assert "lift_d1" in shipped_cv_petot.setup.onera
+    assert_goal_of_issue_16(shipped_cv_petot, "petot")
 
 
 def test_shipped_frames_are_the_source_repositorys_numbers(tmp_path):
