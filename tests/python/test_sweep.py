@@ -473,10 +473,16 @@ def test_a_case_on_the_workers_fmus_equals_the_tool_on_the_built_ones(tmp_path):
     assert row["summary_json"] == _without_runtime(json.dumps(direct, sort_keys=True), row["summary_json"])
 
 
+#: this process's values of the LocalCluster's settings before bench_cluster started one
+_CONFIG_BEFORE: dict = {}
+
+
 @pytest.fixture(scope="module")
 def bench_cluster():
+    import dask
     from dask.distributed import Client
 
+    _CONFIG_BEFORE.update({k: dask.config.get(k) for k in driver.LOCAL_CLUSTER_CONFIG})
     cluster = driver.local_cluster(2)
     client = Client(cluster)
     try:
@@ -496,7 +502,8 @@ def test_the_local_cluster_workers_get_its_config(bench_cluster):
     assert len(got) == 2
     for values in got.values():
         assert values == list(driver.LOCAL_CLUSTER_CONFIG.values())
-    assert dask.config.get("distributed.worker.profile.enabled") is True  # the package default, here
+    assert {k: dask.config.get(k) for k in keys} == _CONFIG_BEFORE
+    assert _CONFIG_BEFORE != driver.LOCAL_CLUSTER_CONFIG  # Dask's defaults (else this proves nothing)
 
 
 def test_bench_accounts_a_dask_run(bench_cluster):
@@ -520,6 +527,7 @@ def test_bench_accounts_a_dask_run(bench_cluster):
     stamps = a["stamps"]  # times from the first submit
     assert {st["pid"] for st in stamps} <= set(pids)
     assert a["busy_s"] == sum(r["seconds"] for r in rows)
+    assert 0 < a["core_share"] <= 1.0 + 0.01 * 4 / a["busy_s"]  # a thread gets at most one core
     for st, r in zip(stamps, rows):
         assert 0 < st["cpu_s"] <= st["end"] - st["start"] + 0.01
         assert r["seconds"] <= st["end"] - st["start"] <= a["wall_s"]

@@ -22,7 +22,8 @@ seconds of each process over the run, this process split by thread):
   runs the LocalCluster's scheduler, the two Nanny objects and the client's comms; its other
   threads), each worker process beyond its cases (its event loop, profiler, memory monitor,
   heartbeats), multiprocessing's resource tracker; per case and as a fraction of the work;
-- busy: the sum of the rows' `seconds` against the wall span (workers x span);
+- busy: the sum of the rows' `seconds` against the wall span (workers x span); core share:
+  the work's CPU over that busy time, the share of a core a running case got (1 on free cores);
 - tail: from the first worker going idle (its last case ended) to the last result;
 - the speed-up these CPU seconds imply on 2 free cores (CPU-bound, no waits, cases dealt as
   workers free up): t1 = max(W1, (W1 + O1) / 2), t2 = max((W2 + O2) / 2, ceil(n / 2) W2 / n),
@@ -176,7 +177,7 @@ def account(rows: list[dict], stamps: list[dict], cpu: dict[str, float], t_submi
     busy = sum(r["seconds"] for r in rows)
     return {
         "cases": len(rows), "workers": n_workers, "wall_s": span, "busy_s": busy,
-        "utilisation": busy / (n_workers * span), "cpu_s": cpu, "cpu_groups_s": groups,
+        "utilisation": busy / (n_workers * span), "core_share": work / busy, "cpu_s": cpu, "cpu_groups_s": groups,
         "work_cpu_s": work, "overhead_cpu_s": overhead, "idle_others_cpu_s": idle,
         "work_cpu_per_case_s": work / len(rows), "overhead_cpu_per_case_s": overhead / len(rows),
         "overhead_fraction": overhead / work, "tail_s": max(t_results) - first_idle,
@@ -281,12 +282,13 @@ def _environ(values: dict):
 
 def summary_table(med: dict[str, dict]) -> str:
     """The medians of each run as a text table."""
-    head = ("run", "wall s", "busy %", "work CPU s", "overhead CPU s", "overhead/case ms", "overhead %", "tail s",
+    head = ("run", "wall s", "busy %", "core share", "work CPU s", "overhead CPU s", "overhead/case ms", "overhead %", "tail s",
             "cases/worker")
     lines = [head]
     for name in RUNS:
         a = med[name]
-        lines.append((name, f"{a['wall_s']:.2f}", f"{100 * a['utilisation']:.0f}", f"{a['work_cpu_s']:.2f}",
+        lines.append((name, f"{a['wall_s']:.2f}", f"{100 * a['utilisation']:.0f}", f"{a['core_share']:.2f}",
+                      f"{a['work_cpu_s']:.2f}",
                       f"{a['overhead_cpu_s']:.2f}", f"{1e3 * a['overhead_cpu_per_case_s']:.0f}",
                       f"{100 * a['overhead_fraction']:.1f}", f"{a['tail_s']:.2f}",
                       "/".join(str(n) for n in a["cases_per_worker"])))
