@@ -20,14 +20,15 @@ seconds of each process over the run, this process split by thread):
 - work: the CPU of the cases themselves (the thread that ran each case, time.thread_time);
 - overhead: everything else — this process (the client's main thread; its IO loop thread, which
   runs the LocalCluster's scheduler, the two Nanny objects and the client's comms; its other
-  threads), each worker process beyond its cases (its event loop, profiler, memory monitor,
-  heartbeats), multiprocessing's resource tracker; per case and as a fraction of the work;
+  threads), each worker process beyond its cases (its event loop, heartbeats, monitors),
+  multiprocessing's resource tracker; per case and as a fraction of the work;
 - busy: the sum of the rows' `seconds` against the wall span (workers x span); core share:
   the work's CPU over that busy time, the share of a core a running case got (1 on free cores);
 - tail: from the first worker going idle (its last case ended) to the last result;
 - the speed-up these CPU seconds imply on 2 free cores (CPU-bound, no waits, cases dealt as
   workers free up): t1 = max(W1, (W1 + O1) / 2), t2 = max((W2 + O2) / 2, ceil(n / 2) W2 / n),
-  bound t1 / t2 (`cpu_bound_speedup`).
+  bound t1 / t2 (`cpu_bound_speedup`) = the overhead's limit W2 / t2 (`overhead_limit`: Dask's
+  part) times W1 / W2 (the same cases' CPU when two run at once: the machine's part).
 
 Plus the per-case overhead of Dask on --tiny-cases tiny cases against the same function
 (`runner.run_case`) in a plain loop in this process: (t_dask - t_loop) / cases.
