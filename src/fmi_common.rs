@@ -58,24 +58,46 @@ pub fn not_settable(v: &Variable, state: &str) -> String {
     }
 }
 
-/// A Real value before it is set: finite, and what the model accepts.
+/// A Real value before it is set: finite, and what the model accepts (asked where
+/// `model_checks`, [`model_checks`]).
 #[inline]
-pub fn check_real(m: &dyn Model, v: &Variable, i: usize, x: f64) -> Result<(), String> {
+pub fn check_real(m: &dyn Model, v: &Variable, i: usize, x: f64, model_checks: bool) -> Result<(), String> {
     if !x.is_finite() {
-        return Err(format!("{} = {x}: not a finite number", v.name));
+        return Err(not_finite(v, x));
     }
-    m.check_real(i, x).map_err(|e| e.0)
+    if model_checks {
+        m.check_real(i, x).map_err(|e| e.0)
+    } else {
+        Ok(())
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn not_finite(v: &Variable, x: f64) -> String {
+    format!("{} = {x}: not a finite number", v.name)
+}
+
+/// Per table index of `m`'s variables: whether a value of it needs the model's own check
+/// (`Model::check_*`): for a Real variable [`Model::checks_real`], for the other types always.
+/// The layers ask once per instance and skip the model's check where it is false.
+pub fn model_checks(m: &dyn Model) -> Vec<bool> {
+    m.description().variables.iter().enumerate().map(|(i, v)| v.var_type != VarType::Real || m.checks_real(i)).collect()
 }
 
 /// An Integer or Enumeration value before it is set: an item of the enumeration, and what the
 /// model accepts.
 #[inline]
-pub fn check_integer(m: &dyn Model, v: &Variable, i: usize, x: i32) -> Result<(), String> {
+pub fn check_integer(m: &dyn Model, v: &Variable, i: usize, x: i32, model_checks: bool) -> Result<(), String> {
     if v.var_type == VarType::Enumeration && v.item_name(x).is_none() {
         let items: Vec<String> = v.items.iter().map(|(k, n)| format!("{k} ({n})")).collect();
         return Err(format!("{} = {x}: not one of {}", v.name, items.join(", ")));
     }
-    m.check_integer(i, x).map_err(|e| e.0)
+    if model_checks {
+        m.check_integer(i, x).map_err(|e| e.0)
+    } else {
+        Ok(())
+    }
 }
 
 /// The envelope of a serialized FMU state: `magic`, `version`, the checksum of the GUID, the

@@ -204,6 +204,13 @@ pub trait Model: Send {
     fn check_string(&self, _index: usize, _value: &str) -> ModelResult<()> {
         Ok(())
     }
+    /// Whether [`Model::check_real`] can refuse a finite value of variable `index`; where it
+    /// cannot, the layer checks that the value is finite and does not call it. The answer must
+    /// depend on the variable and the interface only (the layer asks once, when it creates the
+    /// instance). Default: every variable is checked.
+    fn checks_real(&self, _index: usize) -> bool {
+        true
+    }
     fn set_real(&mut self, index: usize, value: f64);
     fn set_integer(&mut self, index: usize, value: i32);
     fn set_boolean(&mut self, index: usize, value: bool);
@@ -218,6 +225,25 @@ pub trait Model: Send {
     fn exit_initialization(&mut self, log: &mut dyn Log) -> ModelResult<()>;
     /// One communication step from `t` to `t + h` (both already checked). On error, unchanged.
     fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<()>;
+
+    /// The first half of a step that a caller can take back without a copy of the model (the
+    /// FMI 3.0 blade step is all or nothing over its stations): computes the step from `t` to
+    /// `t + h` as [`Model::do_step`] would, and keeps its result staged, changing nothing any
+    /// value, the FMU state or a later step depends on. On error nothing is staged and the model
+    /// is unchanged. After `Ok(true)` exactly one of [`Model::commit_staged`] or
+    /// [`Model::discard_staged`] comes next, before any other call; stage + commit leave the
+    /// model as `do_step` would, messages included (they are logged at the commit).
+    ///
+    /// `Ok(false)`: this model does not stage (the default); nothing was done, and the caller
+    /// steps it with `do_step`, keeping a copy ([`Model::copy_from`]) to undo it.
+    fn stage_step(&mut self, _t: f64, _h: f64) -> ModelResult<bool> {
+        Ok(false)
+    }
+    /// Makes the staged step the model's (see [`Model::stage_step`]) and logs what `do_step`
+    /// would have logged.
+    fn commit_staged(&mut self, _log: &mut dyn Log) {}
+    /// Drops the staged step: the model is as before [`Model::stage_step`].
+    fn discard_staged(&mut self) {}
     /// Back to the state right after instantiation (start values).
     fn reset(&mut self);
 
@@ -229,7 +255,9 @@ pub trait Model: Send {
 
     /// Becomes a copy of `other` (its whole state) if it is a model of the same type; returns
     /// whether it was. Cheaper than `save` + `restore`: the FMI 3.0 layer keeps the previous
-    /// state of each station this way, to undo a call that fails at a later station.
+    /// state of each station this way, to undo a call that fails at a later station (a step of
+    /// a model that does not stage it, [`Model::stage_step`], and the calls of initialization
+    /// and of Model Exchange's event mode).
     fn copy_from(&mut self, other: &dyn Model) -> bool;
 
     /// A copy of this model, the first time [`Model::copy_from`] needs a place to copy to.

@@ -365,6 +365,45 @@ fn a_refused_call_leaves_the_blade_continuing_like_one_that_never_saw_it() {
     assert!(poked.run(t0, 50, H, 0) == clean.run(t0, 50, H, 0));
 }
 
+/// docs/contract.md ("the instance keeps its last good state", all or nothing across stations)
+/// for fmi3DoStep: a blade step that fails at station 2 of 4, after stations 0 and 1 have
+/// computed theirs, changes no station, bit for bit, and logs nothing but the error; retried
+/// with station 2's input fixed, the blade steps exactly as one that never saw the failed step,
+/// with each entry into the low-speed regime warned once ("warned once per entry",
+/// docs/low-speed.md), not once for the step that failed and again for the one that passed.
+#[test]
+fn a_step_that_fails_at_a_later_station_changes_no_station_bit_for_bit() {
+    let n = 4;
+    let blade = stepped_blade(n);
+    let clean = stepped_blade(n);
+    let t0 = 20.0 * H;
+    let velocity = blade.vr("velocity");
+    // Stations 0 and 1 slow to 0.5 m/s, below min_velocity (1 m/s): their step enters the
+    // low-speed (or reverse) regime and warns. Station 2 at 1e9 m/s cannot step (Mach >= 1).
+    let good = [0.5, 0.5, 99.0, 99.0];
+    let mut bad = good;
+    bad[2] = 1e9;
+    blade.ok(blade.set_f64(&[velocity], &bad), "fmi3SetFloat64(velocity)");
+    clean.ok(clean.set_f64(&[velocity], &good), "fmi3SetFloat64(velocity)");
+    let before = blade.serialize();
+    blade.clear();
+    is_error_naming(&blade, blade.step(t0, H).0, &["station 2", "velocity"], "a step that fails at station 2");
+    assert_eq!(blade.serialize(), before, "the failed step changed the stations' state");
+    let warnings = |h: &Host3| h.messages().into_iter().filter(|m| m.0 == WARNING).map(|m| m.2).collect::<Vec<_>>();
+    assert!(warnings(&blade).is_empty(), "a step that did not happen warned: {:?}", warnings(&blade));
+
+    blade.ok(blade.set_f64(&[velocity], &good), "fmi3SetFloat64(velocity)");
+    assert_eq!(blade.observe_computed(), clean.observe_computed(), "after the failed step, an output differs");
+    blade.clear();
+    clean.clear();
+    assert_eq!(blade.step(t0, H), clean.step(t0, H));
+    assert_eq!(blade.observe_computed(), clean.observe_computed(), "the retried step differs from a clean one");
+    assert_eq!(blade.serialize(), clean.serialize(), "the retried step left another state than a clean one");
+    let entered = warnings(&clean);
+    assert!(entered.len() >= 2 && entered.iter().all(|w| w.contains("regime")), "stations 0 and 1 enter a regime: {entered:?}");
+    assert_eq!(warnings(&blade), entered, "each regime entry warned once");
+}
+
 // ------------------------------------------------------------------------ derivatives
 
 /// A small deterministic generator (no shared state): uniform in [-1, 1).

@@ -185,6 +185,8 @@ pub struct Instance {
     string_buffers: Vec<CString>,
     /// FMU states handed out by this instance and not freed yet (freed with it).
     pub saved_states: Vec<*mut SavedState>,
+    /// Per table index: whether a value of it needs the model's check ([`fmi_common::model_checks`]).
+    model_checks: Vec<bool>,
 }
 
 type Outcome = Result<fmi2Status, String>;
@@ -195,6 +197,7 @@ impl Instance {
         if interface == Interface::ModelExchange {
             model.set_model_exchange();
         }
+        let model_checks = fmi_common::model_checks(&*model);
         Self {
             logger,
             state: MachineState::Instantiated,
@@ -207,6 +210,7 @@ impl Instance {
             time: 0.0,
             string_buffers: Vec::new(),
             saved_states: Vec::new(),
+            model_checks,
         }
     }
 
@@ -312,7 +316,7 @@ impl Instance {
         ty: VarType,
         vrs: &[u32],
         values: &[T],
-        check: impl Fn(&dyn Model, &Variable, usize, T) -> Result<(), String>,
+        check: impl Fn(&dyn Model, &Variable, usize, T, bool) -> Result<(), String>,
         apply: impl Fn(&mut dyn Model, usize, T),
     ) -> Outcome {
         // The indices found while checking, kept for applying (on the stack: the
@@ -323,7 +327,7 @@ impl Instance {
             let i = self.index(ty, vr)?;
             let v = &self.variables()[i];
             self.settable(v).map_err(|e| format!("{} = {value}: {e}", v.name))?;
-            check(&*self.model, v, i, value)?;
+            check(&*self.model, v, i, value, self.model_checks[i])?;
             if k < SET_BATCH {
                 found[k] = i;
             }
@@ -359,13 +363,13 @@ impl Instance {
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Outcome {
-        self.set_values(VarType::Boolean, vrs, values, |m, _, i, x| m.check_boolean(i, x).map_err(|e| e.0), |m, i, x| {
+        self.set_values(VarType::Boolean, vrs, values, |m, _, i, x, _| m.check_boolean(i, x).map_err(|e| e.0), |m, i, x| {
             m.set_boolean(i, x)
         })
     }
 
     pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Outcome {
-        self.set_values(VarType::String, vrs, values, |m, _, i, x| m.check_string(i, x).map_err(|e| e.0), |m, i, x| {
+        self.set_values(VarType::String, vrs, values, |m, _, i, x, _| m.check_string(i, x).map_err(|e| e.0), |m, i, x| {
             m.set_string(i, x)
         })
     }

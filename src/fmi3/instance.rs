@@ -208,6 +208,28 @@ enum Target {
     EventIndicator(usize),
 }
 
+/// How many targets of one call [`Instance::resolve_all`] keeps (a host's call names a few
+/// variables, each an array over the stations).
+const BATCH: usize = 16;
+
+/// The targets of the value references of one call, resolved once.
+struct Resolved {
+    ty: Fmi3Type,
+    first: [Target; BATCH],
+}
+
+impl Resolved {
+    /// The target of the `j`-th value reference `vr` of the call (already checked).
+    #[inline]
+    fn get(&self, instance: &Instance, j: usize, vr: u32) -> Result<Target, String> {
+        if j < BATCH {
+            Ok(self.first[j])
+        } else {
+            instance.resolve(self.ty, vr)
+        }
+    }
+}
+
 /// fmi3UpdateDiscreteStates' results.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DiscreteStatesUpdate {
@@ -247,8 +269,11 @@ pub struct Instance {
     string_buffers: Vec<CString>,
     /// FMU states handed out by this instance and not freed yet (freed with it).
     pub saved_states: Vec<*mut SavedState>,
-    /// The stations' states before a call that changes several of them (copies, reused).
+    /// The stations' states before a call that changes several of them (copies, reused; not
+    /// for the steps of a model that stages them, [`Model::stage_step`]).
     undo: Vec<Box<dyn Model>>,
+    /// Per table index: whether a value of it needs the model's check ([`fmi_common::model_checks`]).
+    model_checks: Vec<bool>,
     /// Per-station work arrays (reused).
     scratch: Vec<f64>,
 }
@@ -265,6 +290,7 @@ impl Instance {
         if interface == Interface::ModelExchange {
             model.set_model_exchange();
         }
+        let model_checks = fmi_common::model_checks(&*model);
         Self {
             logger,
             state: MachineState::Instantiated,
@@ -280,6 +306,7 @@ impl Instance {
             string_buffers: Vec::new(),
             saved_states: Vec::new(),
             undo: Vec::new(),
+            model_checks,
             scratch: Vec::new(),
         }
     }
@@ -360,8 +387,29 @@ impl Instance {
     }
 
     /// The target of `vr` if it is a variable of type `ty`, or a message that says what it is.
+    /// One look-up in the table of `ty`'s accessor; the other kinds of targets, and the message,
+    /// out of line.
     #[inline]
     fn resolve(&self, ty: Fmi3Type, vr: u32) -> Result<Target, String> {
+        let accessor = match ty {
+            Fmi3Type::Float64 => Some(VarType::Real),
+            Fmi3Type::Int32 | Fmi3Type::Int64 => Some(VarType::Integer),
+            Fmi3Type::Boolean => Some(VarType::Boolean),
+            Fmi3Type::String => Some(VarType::String),
+            _ => None,
+        };
+        if let Some(i) = accessor.and_then(|a| self.description.index_of(a, vr)) {
+            if Fmi3Type::of(self.variables()[i].var_type) == ty {
+                return Ok(Target::Var(i));
+            }
+        }
+        self.resolve_other(ty, vr)
+    }
+
+    /// [`Self::resolve`] for any target: `time`, `stations`, the event indicators, or a message.
+    #[cold]
+    #[inline(never)]
+    fn resolve_other(&self, ty: Fmi3Type, vr: u32) -> Result<Target, String> {
         match self.target_of(vr) {
             Some((t, actual)) if actual == ty => Ok(t),
             Some((t, actual)) => Err(format!(
@@ -383,11 +431,18 @@ impl Instance {
     }
 
     /// Checks that every value reference is a `ty` variable and that `n_values` is the sum of
-    /// their sizes. (Callers resolve them again as they go: no list is allocated per call.)
-    fn resolve_all(&self, ty: Fmi3Type, vrs: &[u32], n_values: usize) -> Result<(), String> {
+    /// their sizes; returns the targets of the first [`BATCH`] (on the stack: no list is
+    /// allocated per call; callers resolve any beyond again, [`Resolved::get`]).
+    #[inline]
+    fn resolve_all(&self, ty: Fmi3Type, vrs: &[u32], n_values: usize) -> Result<Resolved, String> {
+        let mut found = Resolved { ty, first: [Target::Time; BATCH] };
         let mut needed = 0;
-        for &vr in vrs {
-            needed += self.size(self.resolve(ty, vr)?);
+        for (j, &vr) in vrs.iter().enumerate() {
+            let t = self.resolve(ty, vr)?;
+            if j < BATCH {
+                found.first[j] = t;
+            }
+            needed += self.size(t);
         }
         if needed != n_values {
             return Err(format!(
@@ -396,7 +451,7 @@ impl Instance {
                 self.n()
             ));
         }
-        Ok(())
+        Ok(found)
     }
 
     /// Refuses any value reference for a type none of whose variables exist here.
@@ -410,26 +465,22 @@ impl Instance {
     // ---------------------------------------------------------------- getters
 
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
-        self.resolve_all(Fmi3Type::Float64, vrs, out.len())?;
+        let found = self.resolve_all(Fmi3Type::Float64, vrs, out.len())?;
         let mut at = 0;
-        for &vr in vrs {
-            let t = self.resolve(Fmi3Type::Float64, vr)?;
+        for (j, &vr) in vrs.iter().enumerate() {
+            let t = found.get(self, j, vr)?;
             let size = self.size(t);
             let slots = &mut out[at..at + size];
             at += size;
             match t {
                 Target::Time => slots[0] = self.time,
                 Target::Var(i) => {
-                    for (k, slot) in slots.iter_mut().enumerate() {
-                        let x = self.stations[k].get_real(i).map_err(|e| self.at_station(k, e))?;
-                        if !x.is_finite() {
-                            return Err(format!(
-                                "{}{} = {x}: the model produced a non-finite value",
-                                self.variables()[i].name,
-                                self.element(k)
-                            ));
+                    for (k, (slot, m)) in slots.iter_mut().zip(self.stations.iter_mut()).enumerate() {
+                        match m.get_real(i) {
+                            Ok(x) if x.is_finite() => *slot = x,
+                            Ok(x) => return Err(self.non_finite(i, k, x)),
+                            Err(e) => return Err(self.at_station(k, e)),
                         }
-                        *slot = x;
                     }
                 }
                 Target::EventIndicator(j) => {
@@ -452,17 +503,14 @@ impl Instance {
     }
 
     pub fn get_int32(&mut self, vrs: &[u32], out: &mut [i32]) -> Outcome {
-        self.resolve_all(Fmi3Type::Int32, vrs, out.len())?;
         self.get_each(Fmi3Type::Int32, vrs, out, |m, i| m.get_integer(i))
     }
 
     pub fn get_int64(&mut self, vrs: &[u32], out: &mut [i64]) -> Outcome {
-        self.resolve_all(Fmi3Type::Int64, vrs, out.len())?;
         self.get_each(Fmi3Type::Int64, vrs, out, |m, i| m.get_integer(i).map(i64::from))
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Outcome {
-        self.resolve_all(Fmi3Type::Boolean, vrs, out.len())?;
         self.get_each(Fmi3Type::Boolean, vrs, out, |m, i| m.get_boolean(i))
     }
 
@@ -476,10 +524,10 @@ impl Instance {
 
     /// Returns C strings that stay valid until the next fmi3GetString on this instance.
     pub fn get_string(&mut self, vrs: &[u32], n_values: usize) -> Result<&[CString], String> {
-        self.resolve_all(Fmi3Type::String, vrs, n_values)?;
+        let found = self.resolve_all(Fmi3Type::String, vrs, n_values)?;
         self.string_buffers.clear();
-        for &vr in vrs {
-            let t = self.resolve(Fmi3Type::String, vr)?;
+        for (j, &vr) in vrs.iter().enumerate() {
+            let t = found.get(self, j, vr)?;
             let Target::Var(i) = t else { unreachable!("strings are table variables") };
             for k in 0..self.size(t) {
                 let s = self.stations[k].get_string(i).map_err(|e| e.0)?;
@@ -497,9 +545,10 @@ impl Instance {
         out: &mut [T],
         get: impl Fn(&mut dyn Model, usize) -> Result<T, ModelError>,
     ) -> Outcome {
+        let found = self.resolve_all(ty, vrs, out.len())?;
         let mut at = 0;
-        for &vr in vrs {
-            let t = self.resolve(ty, vr)?;
+        for (j, &vr) in vrs.iter().enumerate() {
+            let t = found.get(self, j, vr)?;
             let Target::Var(i) = t else { unreachable!("only table variables have this type") };
             for k in 0..self.size(t) {
                 out[at] = get(&mut *self.stations[k], i).map_err(|e| self.at_station(k, e))?;
@@ -507,6 +556,12 @@ impl Instance {
             }
         }
         Ok(fmi3OK)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn non_finite(&self, i: usize, k: usize, x: f64) -> String {
+        format!("{}{} = {x}: the model produced a non-finite value", self.variables()[i].name, self.element(k))
     }
 
     /// `[k]` for arrays of more than one station, nothing otherwise (for messages).
@@ -531,20 +586,24 @@ impl Instance {
 
     /// Sets several values atomically: every value of every station is checked first, then
     /// all are applied. A scalar (shared) parameter is checked against, and set in, every station.
+    /// `accepted(self, i, xs)` says whether the values `xs` of variable `i` pass without asking
+    /// the model (Float64: finite, and [`Model::checks_real`] false); the others are checked per
+    /// station with `check`, which gives the message.
     fn set_values<T: Copy + std::fmt::Display>(
         &mut self,
         ty: Fmi3Type,
         vrs: &[u32],
         values: &[T],
-        check: impl Fn(&dyn Model, &Variable, usize, T) -> Result<(), String>,
+        accepted: impl Fn(&Self, usize, &[T]) -> bool,
+        check: impl Fn(&dyn Model, &Variable, usize, T, bool) -> Result<(), String>,
         apply: impl Fn(&mut dyn Model, usize, T),
     ) -> Outcome {
-        self.resolve_all(ty, vrs, values.len())?;
+        let found = self.resolve_all(ty, vrs, values.len())?;
         let phase = self.state.phase();
         let n = self.n();
         let mut at = 0;
-        for &vr in vrs {
-            let t = self.resolve(ty, vr)?;
+        for (j, &vr) in vrs.iter().enumerate() {
+            let t = found.get(self, j, vr)?;
             let Target::Var(i) = t else {
                 return Err(format!("{} cannot be set: it is not an input or a parameter", self.target_name(t)));
             };
@@ -552,33 +611,48 @@ impl Instance {
             if !fmi_common::settable(v, phase) {
                 return Err(format!("{} = {}: {}", v.name, values[at], fmi_common::not_settable(v, self.state.name())));
             }
-            let per_station = self.fmi3.per_station[i];
-            for k in 0..n {
-                let value = values[if per_station { at + k } else { at }];
-                check(&*self.stations[k], v, i, value)
-                    .map_err(|e| if per_station && n > 1 { format!("station {k}: {e}") } else { e })?;
+            let size = self.size(t);
+            if !accepted(self, i, &values[at..at + size]) {
+                let per_station = self.fmi3.per_station[i];
+                for k in 0..n {
+                    let value = values[if per_station { at + k } else { at }];
+                    check(&*self.stations[k], v, i, value, self.model_checks[i])
+                        .map_err(|e| if per_station && n > 1 { format!("station {k}: {e}") } else { e })?;
+                }
             }
-            at += self.size(t);
+            at += size;
         }
         let mut at = 0;
-        for &vr in vrs {
-            let Ok(Target::Var(i)) = self.resolve(ty, vr) else { continue };
-            let t = Target::Var(i);
-            let per_station = self.fmi3.per_station[i];
-            for k in 0..n {
-                apply(&mut *self.stations[k], i, values[if per_station { at + k } else { at }]);
+        for (j, &vr) in vrs.iter().enumerate() {
+            let Ok(Target::Var(i)) = found.get(self, j, vr) else { continue };
+            if self.fmi3.per_station[i] {
+                for (m, &x) in self.stations.iter_mut().zip(&values[at..at + n]) {
+                    apply(&mut **m, i, x);
+                }
+                at += n;
+            } else {
+                for m in self.stations.iter_mut() {
+                    apply(&mut **m, i, values[at]);
+                }
+                at += 1;
             }
-            at += self.size(t);
         }
         Ok(fmi3OK)
     }
 
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
-        self.set_values(Fmi3Type::Float64, vrs, values, fmi_common::check_real, |m, i, x| m.set_real(i, x))
+        self.set_values(
+            Fmi3Type::Float64,
+            vrs,
+            values,
+            |s, i, xs| !s.model_checks[i] && xs.iter().all(|x| x.is_finite()),
+            fmi_common::check_real,
+            |m, i, x| m.set_real(i, x),
+        )
     }
 
     pub fn set_int32(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
-        self.set_values(Fmi3Type::Int32, vrs, values, fmi_common::check_integer, |m, i, x| m.set_integer(i, x))
+        self.set_values(Fmi3Type::Int32, vrs, values, |_, _, _| false, fmi_common::check_integer, |m, i, x| m.set_integer(i, x))
     }
 
     pub fn set_int64(&mut self, vrs: &[u32], values: &[i64]) -> Outcome {
@@ -586,22 +660,23 @@ impl Instance {
             Fmi3Type::Int64,
             vrs,
             values,
-            |m, v, i, x| {
+            |_, _, _| false,
+            |m, v, i, x, checks| {
                 let x32 = i32::try_from(x).map_err(|_| format!("{} = {x}: not one of the enumeration's items", v.name))?;
-                fmi_common::check_integer(m, v, i, x32)
+                fmi_common::check_integer(m, v, i, x32, checks)
             },
             |m, i, x| m.set_integer(i, x as i32),
         )
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Outcome {
-        self.set_values(Fmi3Type::Boolean, vrs, values, |m, _, i, x| m.check_boolean(i, x).map_err(|e| e.0), |m, i, x| {
+        self.set_values(Fmi3Type::Boolean, vrs, values, |_, _, _| false, |m, _, i, x, _| m.check_boolean(i, x).map_err(|e| e.0), |m, i, x| {
             m.set_boolean(i, x)
         })
     }
 
     pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Outcome {
-        self.set_values(Fmi3Type::String, vrs, values, |m, _, i, x| m.check_string(i, x).map_err(|e| e.0), |m, i, x| {
+        self.set_values(Fmi3Type::String, vrs, values, |_, _, _| false, |m, _, i, x, _| m.check_string(i, x).map_err(|e| e.0), |m, i, x| {
             m.set_string(i, x)
         })
     }
@@ -707,6 +782,37 @@ impl Instance {
         Ok(log.warned)
     }
 
+    /// Every station steps from `t` by `h`, all or none, in two phases: each station stages its
+    /// step ([`Model::stage_step`]: computed and checked, nothing changed); if station k fails,
+    /// the stages of stations 0..k are dropped and no station has changed; otherwise every
+    /// station commits, logging what its step logs. A model that does not stage is stepped by
+    /// [`Self::every_station`] with copies to undo. Returns whether any station warned.
+    fn step_every_station(&mut self, t: f64, h: f64) -> Result<bool, String> {
+        let n = self.n();
+        for k in 0..n {
+            match self.stations[k].stage_step(t, h) {
+                Ok(true) => {}
+                Ok(false) => {
+                    for m in &mut self.stations[..k] {
+                        m.discard_staged();
+                    }
+                    return self.every_station(|m, log| m.do_step(t, h, log));
+                }
+                Err(e) => {
+                    for m in &mut self.stations[..k] {
+                        m.discard_staged();
+                    }
+                    return Err(self.at_station(k, e));
+                }
+            }
+        }
+        let mut log = CallLog { logger: &self.logger, warned: false };
+        for m in &mut self.stations {
+            m.commit_staged(&mut log);
+        }
+        Ok(log.warned)
+    }
+
     // ---------------------------------------------------------------- life cycle
 
     pub fn enter_initialization_mode(&mut self, start_time: f64, stop_time: Option<f64>) -> Outcome {
@@ -754,9 +860,7 @@ impl Instance {
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         fmi_common::check_step(t, h, self.time, self.stop_time, "fmi3EnterInitializationMode")?;
         let now = self.time;
-        let warned = self
-            .every_station(|m, log| m.do_step(now, h, log))
-            .map_err(|e| format!("step from t = {t} s by {h} s: {e}"))?;
+        let warned = self.step_every_station(now, h).map_err(|e| format!("step from t = {t} s by {h} s: {e}"))?;
         self.time = t + h;
         Ok(if warned { fmi3Warning } else { fmi3OK })
     }

@@ -119,6 +119,21 @@ pub struct DynamicStall {
     start_filter: StartAndFilter,
     /// Low speed and reverse flow (issue 14, `src/aero/low_speed.rs`).
     low_speed: LowSpeedState,
+    /// A step computed by `stage_step` and not yet committed (not state: None between calls).
+    staged: Option<StagedStep>,
+}
+
+/// A checked step, not yet the instance's: what [`DynamicStall::commit`] makes it, and the
+/// messages it logs then (`Model::stage_step`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StagedStep {
+    t: f64,
+    h: f64,
+    sm: StepMotion,
+    x: AeroState,
+    loads: Loads,
+    n: usize,
+    end: Motion,
 }
 
 /// What `reverse_flow` chooses.
@@ -366,6 +381,7 @@ impl DynamicStall {
             frozen_stalled: false,
             start_filter,
             low_speed: LowSpeedState::from_start_values(),
+            staged: None,
         }
     }
 
@@ -505,9 +521,25 @@ impl DynamicStall {
 
     /// Loads at the current time, from the current states and motion.
     pub fn current_loads(&mut self) -> ModelResult<Loads> {
-        if let Some(l) = self.loads {
-            return Ok(l);
-        }
+        self.with_loads(|l| *l)
+    }
+
+    /// `f` of [`Self::current_loads`], which are computed once per communication point and
+    /// lent, not copied (the getters read one field per value).
+    #[inline]
+    fn with_loads<T>(&mut self, f: impl FnOnce(&Loads) -> T) -> ModelResult<T> {
+        let l = match &self.loads {
+            Some(l) => l,
+            None => {
+                let l = self.compute_loads()?;
+                self.loads.insert(l)
+            }
+        };
+        Ok(f(l))
+    }
+
+    #[inline(never)]
+    fn compute_loads(&mut self) -> ModelResult<Loads> {
         let m = self.motion_now();
         self.check_motion(&m)?;
         let branch = self.branch();
@@ -521,7 +553,6 @@ impl DynamicStall {
             // A discrete state of Model Exchange: changes at events only.
             l.stalled = self.frozen_stalled;
         }
-        self.loads = Some(l);
         Ok(l)
     }
 
@@ -867,8 +898,8 @@ impl DynamicStall {
     /// (the clamped model blended with the relaxation to its steady states), n bounded by
     /// `max_step` and by the fastest rate at the step's start, middle, end and lowest
     /// speed — never faster than at min_velocity. The end loads are those of the regime
-    /// the step ends in.
-    fn do_step_low_speed(&mut self, t: f64, h: f64, sm: &StepMotion, log: &mut dyn Log) -> ModelResult<()> {
+    /// the step ends in. Stages the step (`Model::stage_step`).
+    fn do_step_low_speed(&mut self, t: f64, h: f64, sm: &StepMotion) -> ModelResult<()> {
         let ls = self.low_speed.model;
         let (s_low, _) = Self::lowest_velocity(sm, h);
         let probes = [sm.at(0.0), sm.at(0.5 * h), sm.at(h), sm.at(s_low)];
@@ -920,9 +951,7 @@ impl DynamicStall {
                 loads.cl, loads.cm, loads.cd
             )));
         }
-        self.commit(t, h, sm, x, loads, n, m1);
-        self.warn_once_outside_data(t + h, &loads, log);
-        self.note_regime(t + h, m1.velocity_mps, log);
+        self.staged = Some(StagedStep { t, h, sm: *sm, x, loads, n, end: m1 });
         Ok(())
     }
 
@@ -1093,6 +1122,19 @@ impl Model for DynamicStall {
     }
 
     fn get_real(&mut self, i: usize) -> ModelResult<f64> {
+        // The outputs a host reads every step first, each one field of the loads lent.
+        match i {
+            idx::CL => return self.with_loads(|l| l.cl),
+            idx::CM => return self.with_loads(|l| l.cm),
+            idx::CD => return self.with_loads(|l| l.cd),
+            idx::LIFT => return self.with_loads(|l| l.lift_n),
+            idx::MOMENT => return self.with_loads(|l| l.moment_nm),
+            idx::DRAG => return self.with_loads(|l| l.drag_n),
+            idx::ALPHA_EFF => return self.with_loads(|l| l.alpha_eff_rad),
+            idx::MACH => return self.with_loads(|l| l.mach),
+            idx::LIFT_CIRCULATORY_RATE => return self.with_loads(|l| l.lift_circulatory_rate),
+            _ => {}
+        }
         if let Some(x) = input(&mut self.inputs, i) {
             return Ok(*x);
         }
@@ -1126,22 +1168,13 @@ impl Model for DynamicStall {
             idx::MOMENT_STALL_RATE => state(s::MOMENT_STALL_RATE),
             idx::DRAG_STALL_STATE => state(s::DRAG_STALL),
             idx::DRAG_STALL_RATE => state(s::DRAG_STALL_RATE),
-            _ => {
-                let l = self.current_loads()?;
-                match i {
-                    idx::CL => l.cl,
-                    idx::CM => l.cm,
-                    idx::CD => l.cd,
-                    idx::LIFT => l.lift_n,
-                    idx::MOMENT => l.moment_nm,
-                    idx::DRAG => l.drag_n,
-                    idx::ALPHA_EFF => l.alpha_eff_rad,
-                    idx::MACH => l.mach,
-                    idx::LIFT_CIRCULATORY_RATE => l.lift_circulatory_rate,
-                    _ => return Err(ModelError(format!("no Real variable at index {i}"))),
-                }
-            }
+            _ => return Err(ModelError(format!("no Real variable at index {i}"))),
         })
+    }
+
+    fn checks_real(&self, i: usize) -> bool {
+        // Co-Simulation: any finite input is accepted when set (see check_real).
+        self.model_exchange || input(&mut Motion::default(), i).is_none()
     }
 
     fn check_real(&self, i: usize, value: f64) -> ModelResult<()> {
@@ -1229,7 +1262,7 @@ impl Model for DynamicStall {
     fn get_boolean(&mut self, i: usize) -> ModelResult<bool> {
         match i {
             idx::MACH_FROM_VELOCITY => Ok(self.config.mach_from_velocity),
-            idx::STALLED => Ok(self.current_loads()?.stalled),
+            idx::STALLED => self.with_loads(|l| l.stalled),
             _ => Err(ModelError(format!("no Boolean variable at index {i}"))),
         }
     }
@@ -1327,12 +1360,19 @@ impl Model for DynamicStall {
     }
 
     fn do_step(&mut self, t: f64, h: f64, log: &mut dyn Log) -> ModelResult<()> {
-        // Decide, integrate and check on copies; the instance changes only in `commit`.
+        self.stage_step(t, h)?;
+        self.commit_staged(log);
+        Ok(())
+    }
+
+    fn stage_step(&mut self, t: f64, h: f64) -> ModelResult<bool> {
+        // Decide, integrate and check on copies; the instance changes only in `commit_staged`.
         let sm = self.step_motion(t);
         if self.low_speed.reverse_flow == ReverseFlow::Handled
             && Self::lowest_velocity(&sm, h).1 < self.low_speed.model.min_velocity_mps
         {
-            return self.do_step_low_speed(t, h, &sm, log);
+            self.do_step_low_speed(t, h, &sm)?;
+            return Ok(true);
         }
         let [m0, mm, m1] = self.check_step_motion(&sm, h)?;
         let config = &self.config;
@@ -1341,10 +1381,20 @@ impl Model for DynamicStall {
         let n = Self::plan_substeps(&self.params, h, &stages)?;
         let x = Self::integrate(config, cache, &sm, &self.states, &stages, n, h);
         let loads = Self::check_result(&x, &stages[2], cache, t)?;
-        self.commit(t, h, &sm, x, loads, n, m1);
-        self.warn_once_outside_data(t + h, &loads, log);
-        self.note_regime(t + h, m1.velocity_mps, log);
-        Ok(())
+        self.staged = Some(StagedStep { t, h, sm, x, loads, n, end: m1 });
+        Ok(true)
+    }
+
+    fn commit_staged(&mut self, log: &mut dyn Log) {
+        if let Some(StagedStep { t, h, sm, x, loads, n, end }) = self.staged.take() {
+            self.commit(t, h, &sm, x, loads, n, end);
+            self.warn_once_outside_data(t + h, &loads, log);
+            self.note_regime(t + h, end.velocity_mps, log);
+        }
+    }
+
+    fn discard_staged(&mut self) {
+        self.staged = None;
     }
 
     state_methods!();
