@@ -59,7 +59,7 @@ pub fn not_settable(v: &Variable, state: &str) -> String {
 }
 
 /// A Real value before it is set: finite, and what the model accepts (asked where
-/// `model_checks`, [`model_checks`]).
+/// `model_checks`, [`SetRule`]).
 #[inline]
 pub fn check_real(m: &dyn Model, v: &Variable, i: usize, x: f64, model_checks: bool) -> Result<(), String> {
     if !x.is_finite() {
@@ -78,11 +78,40 @@ fn not_finite(v: &Variable, x: f64) -> String {
     format!("{} = {x}: not a finite number", v.name)
 }
 
-/// Per table index of `m`'s variables: whether a value of it needs the model's own check
-/// (`Model::check_*`): for a Real variable [`Model::checks_real`], for the other types always.
-/// The layers ask once per instance and skip the model's check where it is false.
-pub fn model_checks(m: &dyn Model) -> Vec<bool> {
-    m.description().variables.iter().enumerate().map(|(i, v)| v.var_type != VarType::Real || m.checks_real(i)).collect()
+/// What the layers check of a value of one variable before they set it, worked out once per
+/// instance ([`set_rules`]) instead of per value: the phases in which it may be set
+/// ([`settable`]), and whether the model's own check (`Model::check_*`) is to be asked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SetRule {
+    /// Bit `phase as u8` set where [`settable`] is true.
+    phases: u8,
+    /// For a Real variable [`Model::checks_real`]; for the other types always true.
+    pub model_checks: bool,
+}
+
+impl SetRule {
+    /// [`settable`] of this rule's variable.
+    #[inline]
+    pub fn settable_in(self, phase: Phase) -> bool {
+        self.phases & (1 << phase as u8) != 0
+    }
+}
+
+/// The [`SetRule`] of every variable of `m`, by table index.
+pub fn set_rules(m: &dyn Model) -> Vec<SetRule> {
+    use Phase::*;
+    m.description()
+        .variables
+        .iter()
+        .enumerate()
+        .map(|(i, v)| SetRule {
+            phases: [Instantiated, Initialization, Running, ContinuousTime, Other]
+                .into_iter()
+                .filter(|&p| settable(v, p))
+                .fold(0, |bits, p| bits | 1 << p as u8),
+            model_checks: v.var_type != VarType::Real || m.checks_real(i),
+        })
+        .collect()
 }
 
 /// An Integer or Enumeration value before it is set: an item of the enumeration, and what the

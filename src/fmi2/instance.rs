@@ -185,8 +185,8 @@ pub struct Instance {
     string_buffers: Vec<CString>,
     /// FMU states handed out by this instance and not freed yet (freed with it).
     pub saved_states: Vec<*mut SavedState>,
-    /// Per table index: whether a value of it needs the model's check ([`fmi_common::model_checks`]).
-    model_checks: Vec<bool>,
+    /// Per table index: when it may be set and whether the model checks it ([`fmi_common::SetRule`]).
+    set_rules: Vec<fmi_common::SetRule>,
 }
 
 type Outcome = Result<fmi2Status, String>;
@@ -197,7 +197,7 @@ impl Instance {
         if interface == Interface::ModelExchange {
             model.set_model_exchange();
         }
-        let model_checks = fmi_common::model_checks(&*model);
+        let set_rules = fmi_common::set_rules(&*model);
         Self {
             logger,
             state: MachineState::Instantiated,
@@ -210,7 +210,7 @@ impl Instance {
             time: 0.0,
             string_buffers: Vec::new(),
             saved_states: Vec::new(),
-            model_checks,
+            set_rules,
         }
     }
 
@@ -288,23 +288,19 @@ impl Instance {
         }
     }
 
-    /// Whether variable `v` may be set now (FMI 2.0 section 2.2.7; Model Exchange: in
-    /// Continuous-Time Mode only continuous Real inputs, in Event Mode inputs and tunable
-    /// parameters): the rules both versions share, in [`crate::fmi_common::settable`].
+    /// The phase that decides which variables may be set now (FMI 2.0 section 2.2.7; Model
+    /// Exchange: in Continuous-Time Mode only continuous Real inputs, in Event Mode inputs and
+    /// tunable parameters): the rules both versions share, in [`crate::fmi_common::settable`],
+    /// applied through the instance's [`fmi_common::SetRule`]s.
     #[inline]
-    fn settable(&self, v: &Variable) -> Result<(), String> {
+    fn phase(&self) -> Phase {
         use MachineState::*;
-        let phase = match self.state {
+        match self.state {
             Instantiated => Phase::Instantiated,
             InitializationMode => Phase::Initialization,
             StepComplete | EventMode => Phase::Running,
             ContinuousTimeMode => Phase::ContinuousTime,
             _ => Phase::Other,
-        };
-        if fmi_common::settable(v, phase) {
-            Ok(())
-        } else {
-            Err(fmi_common::not_settable(v, self.state.name()))
         }
     }
 
@@ -323,11 +319,15 @@ impl Instance {
         // first SET_BATCH of a call; any beyond are looked up again).
         const SET_BATCH: usize = 16;
         let mut found = [0usize; SET_BATCH];
+        let phase = self.phase();
         for (k, (&vr, &value)) in vrs.iter().zip(values).enumerate() {
             let i = self.index(ty, vr)?;
             let v = &self.variables()[i];
-            self.settable(v).map_err(|e| format!("{} = {value}: {e}", v.name))?;
-            check(&*self.model, v, i, value, self.model_checks[i])?;
+            let rule = self.set_rules[i];
+            if !rule.settable_in(phase) {
+                return Err(format!("{} = {value}: {}", v.name, fmi_common::not_settable(v, self.state.name())));
+            }
+            check(&*self.model, v, i, value, rule.model_checks)?;
             if k < SET_BATCH {
                 found[k] = i;
             }

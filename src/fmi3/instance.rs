@@ -219,6 +219,11 @@ struct Resolved {
 }
 
 impl Resolved {
+    #[inline]
+    fn new(ty: Fmi3Type) -> Self {
+        Self { ty, first: [Target::Time; BATCH] }
+    }
+
     /// The target of the `j`-th value reference `vr` of the call (already checked).
     #[inline]
     fn get(&self, instance: &Instance, j: usize, vr: u32) -> Result<Target, String> {
@@ -272,8 +277,8 @@ pub struct Instance {
     /// The stations' states before a call that changes several of them (copies, reused; not
     /// for the steps of a model that stages them, [`Model::stage_step`]).
     undo: Vec<Box<dyn Model>>,
-    /// Per table index: whether a value of it needs the model's check ([`fmi_common::model_checks`]).
-    model_checks: Vec<bool>,
+    /// Per table index: when it may be set and whether the model checks it ([`fmi_common::SetRule`]).
+    set_rules: Vec<fmi_common::SetRule>,
     /// Per-station work arrays (reused).
     scratch: Vec<f64>,
 }
@@ -290,7 +295,7 @@ impl Instance {
         if interface == Interface::ModelExchange {
             model.set_model_exchange();
         }
-        let model_checks = fmi_common::model_checks(&*model);
+        let set_rules = fmi_common::set_rules(&*model);
         Self {
             logger,
             state: MachineState::Instantiated,
@@ -306,7 +311,7 @@ impl Instance {
             string_buffers: Vec::new(),
             saved_states: Vec::new(),
             undo: Vec::new(),
-            model_checks,
+            set_rules,
             scratch: Vec::new(),
         }
     }
@@ -431,11 +436,11 @@ impl Instance {
     }
 
     /// Checks that every value reference is a `ty` variable and that `n_values` is the sum of
-    /// their sizes; returns the targets of the first [`BATCH`] (on the stack: no list is
-    /// allocated per call; callers resolve any beyond again, [`Resolved::get`]).
+    /// their sizes; keeps the targets of the first [`BATCH`] in `found` (on the caller's stack:
+    /// no list is allocated per call; callers resolve any beyond again, [`Resolved::get`]).
     #[inline]
-    fn resolve_all(&self, ty: Fmi3Type, vrs: &[u32], n_values: usize) -> Result<Resolved, String> {
-        let mut found = Resolved { ty, first: [Target::Time; BATCH] };
+    fn resolve_all(&self, found: &mut Resolved, vrs: &[u32], n_values: usize) -> Result<(), String> {
+        let ty = found.ty;
         let mut needed = 0;
         for (j, &vr) in vrs.iter().enumerate() {
             let t = self.resolve(ty, vr)?;
@@ -451,7 +456,7 @@ impl Instance {
                 self.n()
             ));
         }
-        Ok(found)
+        Ok(())
     }
 
     /// Refuses any value reference for a type none of whose variables exist here.
@@ -465,7 +470,8 @@ impl Instance {
     // ---------------------------------------------------------------- getters
 
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
-        let found = self.resolve_all(Fmi3Type::Float64, vrs, out.len())?;
+        let mut found = Resolved::new(Fmi3Type::Float64);
+        self.resolve_all(&mut found, vrs, out.len())?;
         let mut at = 0;
         for (j, &vr) in vrs.iter().enumerate() {
             let t = found.get(self, j, vr)?;
@@ -515,7 +521,7 @@ impl Instance {
     }
 
     pub fn get_uint64(&mut self, vrs: &[u32], out: &mut [u64]) -> Outcome {
-        self.resolve_all(Fmi3Type::UInt64, vrs, out.len())?;
+        self.resolve_all(&mut Resolved::new(Fmi3Type::UInt64), vrs, out.len())?;
         // The only UInt64 variable is `stations`: in Configuration Mode the value being set.
         let n = if self.state == MachineState::ConfigurationMode { self.configured_stations } else { self.n() as u64 };
         out.iter_mut().for_each(|x| *x = n);
@@ -524,7 +530,8 @@ impl Instance {
 
     /// Returns C strings that stay valid until the next fmi3GetString on this instance.
     pub fn get_string(&mut self, vrs: &[u32], n_values: usize) -> Result<&[CString], String> {
-        let found = self.resolve_all(Fmi3Type::String, vrs, n_values)?;
+        let mut found = Resolved::new(Fmi3Type::String);
+        self.resolve_all(&mut found, vrs, n_values)?;
         self.string_buffers.clear();
         for (j, &vr) in vrs.iter().enumerate() {
             let t = found.get(self, j, vr)?;
@@ -545,7 +552,8 @@ impl Instance {
         out: &mut [T],
         get: impl Fn(&mut dyn Model, usize) -> Result<T, ModelError>,
     ) -> Outcome {
-        let found = self.resolve_all(ty, vrs, out.len())?;
+        let mut found = Resolved::new(ty);
+        self.resolve_all(&mut found, vrs, out.len())?;
         let mut at = 0;
         for (j, &vr) in vrs.iter().enumerate() {
             let t = found.get(self, j, vr)?;
@@ -598,7 +606,8 @@ impl Instance {
         check: impl Fn(&dyn Model, &Variable, usize, T, bool) -> Result<(), String>,
         apply: impl Fn(&mut dyn Model, usize, T),
     ) -> Outcome {
-        let found = self.resolve_all(ty, vrs, values.len())?;
+        let mut found = Resolved::new(ty);
+        self.resolve_all(&mut found, vrs, values.len())?;
         let phase = self.state.phase();
         let n = self.n();
         let mut at = 0;
@@ -608,7 +617,8 @@ impl Instance {
                 return Err(format!("{} cannot be set: it is not an input or a parameter", self.target_name(t)));
             };
             let v = &self.variables()[i];
-            if !fmi_common::settable(v, phase) {
+            let rule = self.set_rules[i];
+            if !rule.settable_in(phase) {
                 return Err(format!("{} = {}: {}", v.name, values[at], fmi_common::not_settable(v, self.state.name())));
             }
             let size = self.size(t);
@@ -616,7 +626,7 @@ impl Instance {
                 let per_station = self.fmi3.per_station[i];
                 for k in 0..n {
                     let value = values[if per_station { at + k } else { at }];
-                    check(&*self.stations[k], v, i, value, self.model_checks[i])
+                    check(&*self.stations[k], v, i, value, rule.model_checks)
                         .map_err(|e| if per_station && n > 1 { format!("station {k}: {e}") } else { e })?;
                 }
             }
@@ -645,7 +655,7 @@ impl Instance {
             Fmi3Type::Float64,
             vrs,
             values,
-            |s, i, xs| !s.model_checks[i] && xs.iter().all(|x| x.is_finite()),
+            |s, i, xs| !s.set_rules[i].model_checks && xs.iter().all(|x| x.is_finite()),
             fmi_common::check_real,
             |m, i, x| m.set_real(i, x),
         )
@@ -683,7 +693,7 @@ impl Instance {
 
     /// fmi3SetUInt64: the structural parameter `stations`, in Configuration Mode only.
     pub fn set_uint64(&mut self, vrs: &[u32], values: &[u64]) -> Outcome {
-        self.resolve_all(Fmi3Type::UInt64, vrs, values.len())?;
+        self.resolve_all(&mut Resolved::new(Fmi3Type::UInt64), vrs, values.len())?;
         for &x in values {
             if self.state != MachineState::ConfigurationMode {
                 return Err(format!(
