@@ -695,11 +695,13 @@ impl DynamicStall {
         Ok(loads)
     }
 
-    /// Makes a checked step the instance's: states, the sample history, the rates the
-    /// next step differences against, the motion and loads at the step's end, the time.
-    #[allow(clippy::too_many_arguments)] // the step's results, each named where it is committed
-    fn commit(&mut self, t: f64, h: f64, sm: &StepMotion, x: AeroState, loads: Loads, n: usize, end: Motion) {
-        self.states = x;
+    /// Makes the staged step the instance's: states, the sample history, the rates the
+    /// next step differences against, the motion and loads at the step's end, the time; read
+    /// from the staged record in place (no copy of it), which stays until the caller drops it.
+    /// Returns the step's end time and speed, or None if nothing was staged.
+    fn commit(&mut self) -> Option<(f64, f64)> {
+        let StagedStep { t, h, ref sm, ref x, ref loads, n, ref end } = *self.staged.as_ref()?;
+        self.states = *x;
         if self.rates == RatesMode::Differentiate {
             let values = [sm.pitch.value, sm.plunge.value, sm.velocity.value];
             for (hist, v) in self.history.iter_mut().zip(values) {
@@ -712,10 +714,11 @@ impl DynamicStall {
         let (value, order) = self.exact_top_derivatives(sm);
         self.previous_rates = PreviousRates { t, value, order };
         self.host_derivatives = HostDerivatives::default();
-        self.current = CurrentMotion::EndOfStep(end);
-        self.loads = Some(loads);
+        self.current = CurrentMotion::EndOfStep(*end);
+        self.loads = Some(*loads);
         self.substeps_last_step = n as i32;
         self.time_now = t + h;
+        Some((t + h, end.velocity_mps))
     }
 
     /// The first time the effective angle leaves the range where the airfoil data are
@@ -1386,11 +1389,13 @@ impl Model for DynamicStall {
     }
 
     fn commit_staged(&mut self, log: &mut dyn Log) {
-        if let Some(StagedStep { t, h, sm, x, loads, n, end }) = self.staged.take() {
-            self.commit(t, h, &sm, x, loads, n, end);
-            self.warn_once_outside_data(t + h, &loads, log);
-            self.note_regime(t + h, end.velocity_mps, log);
+        let Some((t_end, v_end)) = self.commit() else { return };
+        // The end loads are the instance's now; copied only for the warning.
+        if let Some(loads) = self.loads.as_ref().filter(|l| l.outside_credible_range).copied() {
+            self.warn_once_outside_data(t_end, &loads, log);
         }
+        self.note_regime(t_end, v_end, log);
+        self.staged = None;
     }
 
     fn discard_staged(&mut self) {
