@@ -437,6 +437,12 @@ pub struct AeroInstant<'a, T = f64> {
 }
 
 impl<T: Scalar> AeroInstant<'_, T> {
+    /// The motion this instant was built at.
+    #[inline]
+    pub fn motion(&self) -> &MotionOf<T> {
+        &self.motion
+    }
+
     /// dx/dt at this motion; see [`AeroConfig::derivatives`].
     #[inline]
     pub fn derivatives(&self, x: &StateOf<T>) -> StateOf<T> {
@@ -482,6 +488,17 @@ impl AeroInstant<'_> {
         match &self.onera {
             None => 0.0,
             Some(onera) => onera.fastest_rate_squared_per_s2(),
+        }
+    }
+
+    /// An upper bound of [`AeroInstant::fastest_rate_squared_per_s2`], cheaper than it
+    /// (see [`onera::OneraInstant::fastest_rate_squared_bound_per_s2`]); `None` where it
+    /// cannot be given.
+    #[inline]
+    pub fn fastest_rate_squared_bound_per_s2(&self) -> Option<f64> {
+        match &self.onera {
+            None => Some(0.0),
+            Some(onera) => onera.fastest_rate_squared_bound_per_s2(),
         }
     }
 }

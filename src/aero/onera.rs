@@ -273,4 +273,40 @@ impl OneraInstant<f64> {
         }
         fastest
     }
+
+    /// An upper bound of [`OneraInstant::fastest_rate_squared_per_s2`] from the same blocks
+    /// s² + p s + q, without the discriminants and square roots: max(p², q) bounds the
+    /// squared largest root modulus when q ≥ 0 (real roots: |s| ≤ |p|; complex: |s|² = q).
+    /// `None` if some q is not ≥ 0 (never for a validated configuration: q = r(V/b)², B3(V/b)²
+    /// or 0), where it would not be a bound. A block whose p is NaN counts as q, as in the
+    /// exact value. Rounding: the exact value computed in floating point exceeds its real
+    /// value by a few ulps at most; [`crate::models`] keeps a relative margin of 1e-6.
+    #[inline]
+    pub fn fastest_rate_squared_bound_per_s2(&self) -> Option<f64> {
+        let eq = &self.equations;
+        let trace = eq.gamma1_from_gamma1 + eq.aux_from_aux;
+        let det = eq.gamma1_from_gamma1 * eq.aux_from_aux - eq.gamma1_from_aux * eq.aux_from_gamma1;
+        let mut bound = 0.0;
+        let mut q_non_negative = det >= 0.0;
+        // `if x > bound` (one maxsd) rather than f64::max: the same where it matters here,
+        // a NaN p² is skipped by both.
+        let mut take = |x: f64| {
+            if x > bound {
+                bound = x;
+            }
+        };
+        take(trace * trace);
+        take(det);
+        for i in 0..3 {
+            let (p, q) = (eq.stall_damping_per_s[i], eq.stall_stiffness_per_s2[i]);
+            q_non_negative &= q >= 0.0;
+            take(p * p);
+            take(q);
+        }
+        if q_non_negative {
+            Some(bound)
+        } else {
+            None
+        }
+    }
 }

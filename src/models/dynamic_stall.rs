@@ -612,12 +612,35 @@ impl DynamicStall {
     /// The number of substeps of a step of `h`: bounded by `max_step` and by RK4's
     /// stability on the fastest eigenvalue at the step's start, middle and end.
     fn plan_substeps(params: &SlaveParameters, h: f64, stages: &[AeroInstant<'_>; 3]) -> ModelResult<usize> {
+        if h <= params.max_step_s && Self::one_substep_is_stable(h, stages) {
+            // What `substeps` gives then: dt = max_step >= h, n = 1.
+            return Ok(1);
+        }
         let rate = stages[0]
             .fastest_rate_squared_per_s2()
             .max(stages[1].fastest_rate_squared_per_s2())
             .max(stages[2].fastest_rate_squared_per_s2())
             .sqrt();
         Self::substeps(params, h, rate)
+    }
+
+    /// true if RK4's stability bound allows one substep of `h` at the step's start, middle
+    /// and end: an upper bound of the fastest rate (no square roots), within the bound
+    /// with a relative margin of 1e-6 (far more than the few ulps by which the rate computed
+    /// in `plan_substeps` can exceed its bound), so that `substeps` then gives dt >= h
+    /// exactly as computed. false says nothing: `plan_substeps` computes the rate.
+    #[inline]
+    fn one_substep_is_stable(h: f64, stages: &[AeroInstant<'_>; 3]) -> bool {
+        let (Some(b0), Some(b1), Some(b2)) = (
+            stages[0].fastest_rate_squared_bound_per_s2(),
+            stages[1].fastest_rate_squared_bound_per_s2(),
+            stages[2].fastest_rate_squared_bound_per_s2(),
+        ) else {
+            return false;
+        };
+        let bound = if b1 > b0 { b1 } else { b0 };
+        let bound = if b2 > bound { b2 } else { bound };
+        bound * (h * h) <= RK4_STABLE_RADIUS * RK4_STABLE_RADIUS * (1.0 - 1e-6)
     }
 
     /// The states at the end of the step: `n` equal RK4 substeps from `x`.
@@ -631,7 +654,8 @@ impl DynamicStall {
         h: f64,
     ) -> AeroState {
         let [i0, im, i1] = stages;
-        if n == 1 && config.stall_crossing_fraction(&sm.at(0.0), &sm.at(h)).is_none() {
+        // The stages are built at sm.at(0.0), sm.at(0.5 h), sm.at(h) (`check_step_motion`).
+        if n == 1 && config.stall_crossing_fraction(i0.motion(), i1.motion()).is_none() {
             // The common case: one substep per communication step, its stages already built.
             rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, h)
         } else {
