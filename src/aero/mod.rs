@@ -469,6 +469,17 @@ impl<T: Scalar> AeroInstant<'_, T> {
 }
 
 impl AeroInstant<'_> {
+    /// One RK4 step of `h` from `x` with the model frozen at `self` (the start), `mid`
+    /// (both midpoint stages) and `end`: bit for bit `ode::rk4_step_frozen` over their
+    /// `derivatives`, taken block by block for the ONERA models
+    /// ([`onera::rk4_step_equations`]).
+    #[inline(always)]
+    pub fn rk4_step_to(&self, mid: &Self, end: &Self, x: &AeroState, h: f64) -> AeroState {
+        match (&self.onera, &mid.onera, &end.onera) {
+            (Some(a), Some(b), Some(c)) => onera::rk4_step_equations(&a.equations, &b.equations, &c.equations, x, h),
+            _ => crate::ode::rk4_step_frozen(|y| self.derivatives(y), |y| mid.derivatives(y), |y| end.derivatives(y), x, h),
+        }
+    }
 
     /// [`AeroInstant::loads`] with the Mach-only terms from `cache`.
     #[inline]

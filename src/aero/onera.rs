@@ -310,3 +310,127 @@ impl OneraInstant<f64> {
         }
     }
 }
+
+/// One classical RK4 step of the state equations frozen at a step's start (`e0`), midpoint
+/// (`em`, both midpoint stages) and end (`e1`): bit for bit
+/// `ode::rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, h)`
+/// for instants with these equations. The four blocks (Γ1 and its auxiliary; the lift,
+/// moment and drag stall equations) are uncoupled, so the step is taken block by block,
+/// each element with the same operations in the same order as the vector form
+/// (x + k·h/2, then x + (((k1 + 2 k2) + 2 k3) + k4)·h/6), but with two numbers per block
+/// live at a time instead of four vectors of eight.
+#[inline]
+pub fn rk4_step_equations(
+    e0: &StateEquations<f64>,
+    em: &StateEquations<f64>,
+    e1: &StateEquations<f64>,
+    x: &StateOf<f64>,
+    h: f64,
+) -> StateOf<f64> {
+    let half = 0.5 * h;
+    let sixth = h / 6.0;
+    // RK4 of one block (a, b) with right-hand sides f(e, a, b) at the three stages.
+    let block = |f: &dyn Fn(&StateEquations<f64>, f64, f64) -> (f64, f64), a: f64, b: f64| {
+        let k1 = f(e0, a, b);
+        let k2 = f(em, a + k1.0 * half, b + k1.1 * half);
+        let k3 = f(em, a + k2.0 * half, b + k2.1 * half);
+        let k4 = f(e1, a + k3.0 * h, b + k3.1 * h);
+        (
+            a + (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * sixth,
+            b + (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * sixth,
+        )
+    };
+    let mut out = *x;
+    // Γ1 and y: as in `OneraInstant::lift_circulatory_rates`.
+    let lift = |e: &StateEquations<f64>, g: f64, y: f64| {
+        (
+            e.gamma1_from_gamma1 * g + e.gamma1_from_aux * y + e.gamma1_forcing,
+            e.aux_from_gamma1 * g + e.aux_from_aux * y + e.aux_forcing,
+        )
+    };
+    (out[state::LIFT_CIRCULATORY], out[state::LIFT_CIRCULATORY_AUX]) =
+        block(&lift, x[state::LIFT_CIRCULATORY], x[state::LIFT_CIRCULATORY_AUX]);
+    // The stall equations: as in `OneraInstant::derivatives`.
+    let stall_states = [
+        (state::LIFT_STALL, state::LIFT_STALL_RATE),
+        (state::MOMENT_STALL, state::MOMENT_STALL_RATE),
+        (state::DRAG_STALL, state::DRAG_STALL_RATE),
+    ];
+    for (i, (value, rate)) in stall_states.into_iter().enumerate() {
+        let stall = |e: &StateEquations<f64>, v: f64, r: f64| {
+            (r, e.stall_forcing[i] - e.stall_damping_per_s[i] * r - e.stall_stiffness_per_s2[i] * v)
+        };
+        (out[value], out[rate]) = block(&stall, x[value], x[rate]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aero::{AeroConfig, AeroState, AirfoilKind, Motion};
+    use crate::ode::rk4_step_frozen;
+
+    /// Instants of both ONERA models and all three airfoil kinds' equations, attached and
+    /// deep in stall, at a varying speed (so the three differ in every coefficient).
+    fn instants(cfg: &AeroConfig) -> Vec<[crate::aero::AeroInstant<'_>; 3]> {
+        let mut out = Vec::new();
+        for (pitch_deg, rate) in [(3.0, 0.4), (14.0, 1.5), (19.0, -2.0), (24.0, 0.1), (-21.0, 3.0), (27.0, -0.7)] {
+            let m = |s: f64| Motion {
+                pitch_rad: (pitch_deg + 40.0 * rate * s).to_radians(),
+                pitch_rate_radps: rate,
+                pitch_acc_radps2: -30.0 * rate,
+                plunge_vel_mps: 0.3 - s,
+                plunge_acc_mps2: 2.0,
+                velocity_mps: 99.0 + 500.0 * s,
+                velocity_rate_mps2: 500.0,
+                ..Motion::default()
+            };
+            let h = 0.00314;
+            out.push([cfg.at_motion(&m(0.0)), cfg.at_motion(&m(0.5 * h)), cfg.at_motion(&m(h))]);
+        }
+        out
+    }
+
+    /// Truth: the vector form of RK4 over the instants' own `derivatives`
+    /// (`ode::rk4_step_frozen`). The block-by-block step gives the same bits.
+    #[test]
+    fn block_rk4_is_the_vector_rk4_bit_for_bit() {
+        let mut checked = 0;
+        for model in [ModelKind::Petot, ModelKind::Modified] {
+            for airfoil in [AirfoilKind::Naca0012, AirfoilKind::Naca23010] {
+                let cfg = AeroConfig { model, airfoil, ..AeroConfig::default() };
+                for [i0, im, i1] in instants(&cfg) {
+                    for scale in [0.0, 1.0, -3.5e3] {
+                        let x = AeroState::from_fn(|i, _| scale * (0.37 * i as f64 - 1.1).sin());
+                        for h in [0.00314, 1.0e-4, 0.02] {
+                            let vector = rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), &x, h);
+                            let block = i0.rk4_step_to(&im, &i1, &x, h);
+                            assert_eq!(block.map(f64::to_bits), vector.map(f64::to_bits), "{model:?} {airfoil:?} h = {h}");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 2 * 6 * 3 * 3);
+    }
+
+    /// Truth: the fastest rate as defined (the largest root modulus of every block,
+    /// `fastest_rate_squared_per_s2`): the cheap bound is never below it.
+    #[test]
+    fn the_rate_bound_is_an_upper_bound() {
+        for model in [ModelKind::Petot, ModelKind::Modified] {
+            for airfoil in [AirfoilKind::Naca0012, AirfoilKind::Naca23010] {
+                let cfg = AeroConfig { model, airfoil, ..AeroConfig::default() };
+                for stages in instants(&cfg) {
+                    for i in stages {
+                        let exact = i.fastest_rate_squared_per_s2();
+                        let bound = i.fastest_rate_squared_bound_per_s2().expect("q >= 0 for a validated configuration");
+                        assert!(exact > 0.0 && bound >= exact, "{model:?} {airfoil:?}: bound {bound} < {exact}");
+                    }
+                }
+            }
+        }
+    }
+}

@@ -7,7 +7,7 @@ use crate::aero::mach_cache::MachCache;
 use crate::aero::{AeroConfig, AeroInstant, AeroState, AirfoilKind, Loads, ModelKind, Motion, StallBranch, N_STATES};
 use crate::kinematics::{History, StepMotion};
 use crate::model::{Description, Environment, Log, Model, ModelError, ModelResult, Severity};
-use crate::ode::{rk4_step_frozen, RK4_STABLE_RADIUS};
+use crate::ode::RK4_STABLE_RADIUS;
 use crate::aero::polar::Polar;
 use crate::rate_filter::RateFilter;
 use crate::state_codec::{StateFields, StateVisitor};
@@ -657,7 +657,7 @@ impl DynamicStall {
         // The stages are built at sm.at(0.0), sm.at(0.5 h), sm.at(h) (`check_step_motion`).
         if n == 1 && config.stall_crossing_fraction(i0.motion(), i1.motion()).is_none() {
             // The common case: one substep per communication step, its stages already built.
-            rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, h)
+            i0.rk4_step_to(im, i1, x, h)
         } else {
             // Each substep starts from the model at the previous one's end.
             let dt = h / n as f64;
@@ -773,7 +773,7 @@ impl DynamicStall {
         let mut one = |x: &AeroState, i0: AeroInstant<'c>, a: f64, b: f64| {
             let im = config.at_motion_cached(&sm.at(0.5 * (a + b)), cache);
             let i1 = config.at_motion_cached(&sm.at(b), cache);
-            (rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, b - a), i1)
+            (i0.rk4_step_to(&im, &i1, x, b - a), i1)
         };
         match split {
             None => one(x, start, s0, s0 + dt),
@@ -1704,6 +1704,38 @@ mod tests {
         assert_eq!(DynamicStall::substeps(&params, 0.01, 2000.0).unwrap(), 10);
         let e = DynamicStall::substeps(&params, 1.0e4, 0.0).unwrap_err();
         assert!(e.0.contains("communicationStepSize = 10000 s"), "{e}");
+    }
+
+    /// Truth: `substeps` at the exact fastest rate (the definition of the substep count):
+    /// `plan_substeps`, which settles one substep from a bound of the rate, gives the same
+    /// count at every step size, including those at max_step and next to RK4's stability
+    /// limit 2/rate, where the bound cannot settle it.
+    #[test]
+    fn plan_substeps_is_substeps_at_the_exact_rate() {
+        let cfg = AeroConfig::default();
+        let mut cache = MachCache::new();
+        let mut checked = 0;
+        for pitch_deg in [5.0, 14.0, 20.0, 26.0] {
+            let m = |s: f64| Motion {
+                pitch_rad: (pitch_deg + 300.0 * s).to_radians(),
+                pitch_rate_radps: 5.0,
+                velocity_mps: 99.0 + 900.0 * s,
+                velocity_rate_mps2: 900.0,
+                ..Motion::default()
+            };
+            let stages = [m(0.0), m(0.0015), m(0.003)].map(|m| cfg.at_motion_cached(&m, &mut cache));
+            let rate = stages.iter().map(|i| i.fastest_rate_squared_per_s2()).fold(0.0, f64::max).sqrt();
+            let limit = RK4_STABLE_RADIUS / rate;
+            for h in [1e-5, 0.00314, 0.005, limit * (1.0 - 1e-3), limit * (1.0 - 1e-7), limit, limit * (1.0 + 1e-9), 2.5 * limit] {
+                for max_step_s in [0.00314, h, h * (1.0 - 1e-15), 1.0] {
+                    let params = SlaveParameters { max_step_s, ..Default::default() };
+                    let planned = DynamicStall::plan_substeps(&params, h, &stages).unwrap();
+                    assert_eq!(planned, DynamicStall::substeps(&params, h, rate).unwrap(), "h = {h}, max_step = {max_step_s}");
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 4 * 8 * 4);
     }
 
     /// Truth: docs/contract.md (Errors and logging) — with `reverse_flow` = error, a
