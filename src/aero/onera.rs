@@ -311,6 +311,9 @@ impl OneraInstant<f64> {
     }
 }
 
+/// The right-hand side of one 2-state block of [`rk4_step_equations`] at one stage.
+type BlockRates<'a> = dyn Fn(&StateEquations<f64>, f64, f64) -> (f64, f64) + 'a;
+
 /// One classical RK4 step of the state equations frozen at a step's start (`e0`), midpoint
 /// (`em`, both midpoint stages) and end (`e1`): bit for bit
 /// `ode::rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, h)`
@@ -330,7 +333,7 @@ pub fn rk4_step_equations(
     let half = 0.5 * h;
     let sixth = h / 6.0;
     // RK4 of one block (a, b) with right-hand sides f(e, a, b) at the three stages.
-    let block = |f: &dyn Fn(&StateEquations<f64>, f64, f64) -> (f64, f64), a: f64, b: f64| {
+    let block = |f: &BlockRates<'_>, a: f64, b: f64| {
         let k1 = f(e0, a, b);
         let k2 = f(em, a + k1.0 * half, b + k1.1 * half);
         let k3 = f(em, a + k2.0 * half, b + k2.1 * half);
