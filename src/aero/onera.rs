@@ -100,8 +100,6 @@ impl<T: Scalar> StateEquations<T> {
 #[derive(Clone, Copy, Debug)]
 pub struct OneraInstant<T = f64> {
     pub kinematics: OneraKinematics<T>,
-    /// Mach number in use at this instant.
-    pub mach: T,
     /// ΔCz at this instant (signed; Eq. A2 or the table's deviation).
     pub delta_lift: T,
     pub equations: StateEquations<T>,
@@ -177,7 +175,7 @@ impl<T: Scalar> OneraInstant<T> {
             eq.stall_stiffness_per_s2[i] = r * omega2;
             eq.stall_forcing[i] = -(r * omega2 * k.v_mps * delta + e * omega * k.w0_rate_degmps2);
         }
-        Self { kinematics: k, mach, delta_lift: deltas.lift, equations: eq }
+        Self { kinematics: k, delta_lift: deltas.lift, equations: eq }
     }
 
     /// dΓ1/dt and dy/dt of the attached-flow lift state and its auxiliary.
@@ -217,7 +215,7 @@ impl<T: Scalar> OneraInstant<T> {
     ///   CL = [s b Ẇ0 + k̃ b Ẇ1 + V Γ1 + V Γ2] / V²,
     ///   CM = CmL + [(σ̃m + dm) b Ẇ0 + σm V W1 + sm b Ẇ1 + V Γm2] / V²,
     ///   CD = CdL + [σd b Ẇ0 + V Γd2] / V².
-    /// `terms` are the Mach-only terms at this instant's Mach number, `self.mach`.
+    /// `terms` are the Mach-only terms at this instant's Mach number.
     #[inline]
     pub fn loads(&self, cfg: &AeroConfig, x: &StateOf<T>, terms: &mut MachTerms<T>) -> LoadsOf<T> {
         let k = &self.kinematics;
