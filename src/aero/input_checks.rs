@@ -79,13 +79,28 @@ pub fn validate_config(cfg: &AeroConfig) -> Result<(), AeroError> {
     Ok(())
 }
 
-/// See [`AeroConfig::check_motion`].
+/// See [`AeroConfig::check_motion`]. The common case inline and without branches per
+/// field (`&`, not `&&`); [`motion_error`], out of line, names the culprit when it fails.
+#[inline]
 pub fn check_motion(cfg: &AeroConfig, m: &Motion) -> Result<(), AeroError> {
-    // The common case in one pass; the checks below name the culprit when it fails.
-    let fields = m.to_array();
-    if fields.iter().all(|x| x.is_finite()) && m.velocity_mps > 0.0 && cfg.mach(m) < 1.0 {
+    let finite = m.pitch_rad.is_finite()
+        & m.pitch_rate_radps.is_finite()
+        & m.pitch_acc_radps2.is_finite()
+        & m.plunge_m.is_finite()
+        & m.plunge_vel_mps.is_finite()
+        & m.plunge_acc_mps2.is_finite()
+        & m.velocity_mps.is_finite()
+        & m.velocity_rate_mps2.is_finite();
+    if finite && m.velocity_mps > 0.0 && cfg.mach(m) < 1.0 {
         return Ok(());
     }
+    motion_error(cfg, m)
+}
+
+/// The checks of [`check_motion`] one by one, naming the first that fails.
+#[inline(never)]
+#[cold]
+fn motion_error(cfg: &AeroConfig, m: &Motion) -> Result<(), AeroError> {
     finite("pitch", m.pitch_rad, "rad")?;
     finite("pitch_rate", m.pitch_rate_radps, "rad/s")?;
     finite("pitch_acceleration", m.pitch_acc_radps2, "rad/s2")?;
