@@ -92,6 +92,21 @@ impl<T: Scalar> StateEquations<T> {
             stall_forcing: [z; 3],
         }
     }
+
+    /// dΓ1/dt and dy/dt at Γ1 = `gamma1`, y = `aux`.
+    #[inline(always)]
+    pub fn lift_rates(&self, gamma1: T, aux: T) -> (T, T) {
+        (
+            self.gamma1_from_gamma1 * gamma1 + self.gamma1_from_aux * aux + self.gamma1_forcing,
+            self.aux_from_gamma1 * gamma1 + self.aux_from_aux * aux + self.aux_forcing,
+        )
+    }
+
+    /// Γ̈ of stall equation `i` (0 lift, 1 moment, 2 drag) at Γ = `value`, Γ̇ = `rate`.
+    #[inline(always)]
+    pub fn stall_acceleration(&self, i: usize, value: T, rate: T) -> T {
+        self.stall_forcing[i] - self.stall_damping_per_s[i] * rate - self.stall_stiffness_per_s2[i] * value
+    }
 }
 
 /// Everything the state equations and loads need at one motion, evaluated once: the
@@ -181,13 +196,7 @@ impl<T: Scalar> OneraInstant<T> {
     /// dΓ1/dt and dy/dt of the attached-flow lift state and its auxiliary.
     #[inline]
     pub fn lift_circulatory_rates(&self, x: &StateOf<T>) -> (T, T) {
-        let eq = &self.equations;
-        let gamma1 = x[state::LIFT_CIRCULATORY];
-        let aux = x[state::LIFT_CIRCULATORY_AUX];
-        (
-            eq.gamma1_from_gamma1 * gamma1 + eq.gamma1_from_aux * aux + eq.gamma1_forcing,
-            eq.aux_from_gamma1 * gamma1 + eq.aux_from_aux * aux + eq.aux_forcing,
-        )
+        self.equations.lift_rates(x[state::LIFT_CIRCULATORY], x[state::LIFT_CIRCULATORY_AUX])
     }
 
     /// dx/dt of the whole state vector (Petot or modified).
@@ -205,8 +214,7 @@ impl<T: Scalar> OneraInstant<T> {
         ];
         for (i, (value, rate)) in stall_states.into_iter().enumerate() {
             dx[value] = x[rate];
-            dx[rate] =
-                eq.stall_forcing[i] - eq.stall_damping_per_s[i] * x[rate] - eq.stall_stiffness_per_s2[i] * x[value];
+            dx[rate] = eq.stall_acceleration(i, x[value], x[rate]);
         }
         dx
     }
@@ -342,25 +350,17 @@ pub fn rk4_step_equations(
         )
     };
     let mut out = *x;
-    // Γ1 and y: as in `OneraInstant::lift_circulatory_rates`.
-    let lift = |e: &StateEquations<f64>, g: f64, y: f64| {
-        (
-            e.gamma1_from_gamma1 * g + e.gamma1_from_aux * y + e.gamma1_forcing,
-            e.aux_from_gamma1 * g + e.aux_from_aux * y + e.aux_forcing,
-        )
-    };
+    // Γ1 and y, and the stall pairs: the right-hand sides of `OneraInstant::derivatives`.
+    let lift = |e: &StateEquations<f64>, g: f64, y: f64| e.lift_rates(g, y);
     (out[state::LIFT_CIRCULATORY], out[state::LIFT_CIRCULATORY_AUX]) =
         block(&lift, x[state::LIFT_CIRCULATORY], x[state::LIFT_CIRCULATORY_AUX]);
-    // The stall equations: as in `OneraInstant::derivatives`.
     let stall_states = [
         (state::LIFT_STALL, state::LIFT_STALL_RATE),
         (state::MOMENT_STALL, state::MOMENT_STALL_RATE),
         (state::DRAG_STALL, state::DRAG_STALL_RATE),
     ];
     for (i, (value, rate)) in stall_states.into_iter().enumerate() {
-        let stall = |e: &StateEquations<f64>, v: f64, r: f64| {
-            (r, e.stall_forcing[i] - e.stall_damping_per_s[i] * r - e.stall_stiffness_per_s2[i] * v)
-        };
+        let stall = |e: &StateEquations<f64>, v: f64, r: f64| (r, e.stall_acceleration(i, v, r));
         (out[value], out[rate]) = block(&stall, x[value], x[rate]);
     }
     out
