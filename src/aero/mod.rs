@@ -437,6 +437,12 @@ pub struct AeroInstant<'a, T = f64> {
 }
 
 impl<T: Scalar> AeroInstant<'_, T> {
+    /// The motion this instant was built at.
+    #[inline]
+    pub fn motion(&self) -> &MotionOf<T> {
+        &self.motion
+    }
+
     /// dx/dt at this motion; see [`AeroConfig::derivatives`].
     #[inline]
     pub fn derivatives(&self, x: &StateOf<T>) -> StateOf<T> {
@@ -463,6 +469,17 @@ impl<T: Scalar> AeroInstant<'_, T> {
 }
 
 impl AeroInstant<'_> {
+    /// One RK4 step of `h` from `x` with the model frozen at `self` (the start), `mid`
+    /// (both midpoint stages) and `end`: bit for bit `ode::rk4_step_frozen` over their
+    /// `derivatives`, taken block by block for the ONERA models
+    /// ([`onera::rk4_step_equations`]).
+    #[inline(always)]
+    pub fn rk4_step_to(&self, mid: &Self, end: &Self, x: &AeroState, h: f64) -> AeroState {
+        match (&self.onera, &mid.onera, &end.onera) {
+            (Some(a), Some(b), Some(c)) => onera::rk4_step_equations(&a.equations, &b.equations, &c.equations, x, h),
+            _ => crate::ode::rk4_step_frozen(|y| self.derivatives(y), |y| mid.derivatives(y), |y| end.derivatives(y), x, h),
+        }
+    }
 
     /// [`AeroInstant::loads`] with the Mach-only terms from `cache`.
     #[inline]
@@ -482,6 +499,17 @@ impl AeroInstant<'_> {
         match &self.onera {
             None => 0.0,
             Some(onera) => onera.fastest_rate_squared_per_s2(),
+        }
+    }
+
+    /// An upper bound of [`AeroInstant::fastest_rate_squared_per_s2`], cheaper than it
+    /// (see [`onera::OneraInstant::fastest_rate_squared_bound_per_s2`]); `None` where it
+    /// cannot be given.
+    #[inline]
+    pub fn fastest_rate_squared_bound_per_s2(&self) -> Option<f64> {
+        match &self.onera {
+            None => Some(0.0),
+            Some(onera) => onera.fastest_rate_squared_bound_per_s2(),
         }
     }
 }

@@ -92,6 +92,21 @@ impl<T: Scalar> StateEquations<T> {
             stall_forcing: [z; 3],
         }
     }
+
+    /// dΓ1/dt and dy/dt at Γ1 = `gamma1`, y = `aux`.
+    #[inline(always)]
+    pub fn lift_rates(&self, gamma1: T, aux: T) -> (T, T) {
+        (
+            self.gamma1_from_gamma1 * gamma1 + self.gamma1_from_aux * aux + self.gamma1_forcing,
+            self.aux_from_gamma1 * gamma1 + self.aux_from_aux * aux + self.aux_forcing,
+        )
+    }
+
+    /// Γ̈ of stall equation `i` (0 lift, 1 moment, 2 drag) at Γ = `value`, Γ̇ = `rate`.
+    #[inline(always)]
+    pub fn stall_acceleration(&self, i: usize, value: T, rate: T) -> T {
+        self.stall_forcing[i] - self.stall_damping_per_s[i] * rate - self.stall_stiffness_per_s2[i] * value
+    }
 }
 
 /// Everything the state equations and loads need at one motion, evaluated once: the
@@ -100,8 +115,6 @@ impl<T: Scalar> StateEquations<T> {
 #[derive(Clone, Copy, Debug)]
 pub struct OneraInstant<T = f64> {
     pub kinematics: OneraKinematics<T>,
-    /// Mach number in use at this instant.
-    pub mach: T,
     /// ΔCz at this instant (signed; Eq. A2 or the table's deviation).
     pub delta_lift: T,
     pub equations: StateEquations<T>,
@@ -177,19 +190,13 @@ impl<T: Scalar> OneraInstant<T> {
             eq.stall_stiffness_per_s2[i] = r * omega2;
             eq.stall_forcing[i] = -(r * omega2 * k.v_mps * delta + e * omega * k.w0_rate_degmps2);
         }
-        Self { kinematics: k, mach, delta_lift: deltas.lift, equations: eq }
+        Self { kinematics: k, delta_lift: deltas.lift, equations: eq }
     }
 
     /// dΓ1/dt and dy/dt of the attached-flow lift state and its auxiliary.
     #[inline]
     pub fn lift_circulatory_rates(&self, x: &StateOf<T>) -> (T, T) {
-        let eq = &self.equations;
-        let gamma1 = x[state::LIFT_CIRCULATORY];
-        let aux = x[state::LIFT_CIRCULATORY_AUX];
-        (
-            eq.gamma1_from_gamma1 * gamma1 + eq.gamma1_from_aux * aux + eq.gamma1_forcing,
-            eq.aux_from_gamma1 * gamma1 + eq.aux_from_aux * aux + eq.aux_forcing,
-        )
+        self.equations.lift_rates(x[state::LIFT_CIRCULATORY], x[state::LIFT_CIRCULATORY_AUX])
     }
 
     /// dx/dt of the whole state vector (Petot or modified).
@@ -207,8 +214,7 @@ impl<T: Scalar> OneraInstant<T> {
         ];
         for (i, (value, rate)) in stall_states.into_iter().enumerate() {
             dx[value] = x[rate];
-            dx[rate] =
-                eq.stall_forcing[i] - eq.stall_damping_per_s[i] * x[rate] - eq.stall_stiffness_per_s2[i] * x[value];
+            dx[rate] = eq.stall_acceleration(i, x[value], x[rate]);
         }
         dx
     }
@@ -217,7 +223,7 @@ impl<T: Scalar> OneraInstant<T> {
     ///   CL = [s b Ẇ0 + k̃ b Ẇ1 + V Γ1 + V Γ2] / V²,
     ///   CM = CmL + [(σ̃m + dm) b Ẇ0 + σm V W1 + sm b Ẇ1 + V Γm2] / V²,
     ///   CD = CdL + [σd b Ẇ0 + V Γd2] / V².
-    /// `terms` are the Mach-only terms at this instant's Mach number, `self.mach`.
+    /// `terms` are the Mach-only terms at this instant's Mach number.
     #[inline]
     pub fn loads(&self, cfg: &AeroConfig, x: &StateOf<T>, terms: &mut MachTerms<T>) -> LoadsOf<T> {
         let k = &self.kinematics;
@@ -272,5 +278,160 @@ impl OneraInstant<f64> {
                 fastest.max(largest_root_modulus_squared(eq.stall_damping_per_s[i], eq.stall_stiffness_per_s2[i]));
         }
         fastest
+    }
+
+    /// An upper bound of [`OneraInstant::fastest_rate_squared_per_s2`] from the same blocks
+    /// s² + p s + q, without the discriminants and square roots: max(p², q) bounds the
+    /// squared largest root modulus when q ≥ 0 (real roots: |s| ≤ |p|; complex: |s|² = q).
+    /// `None` if some q is not ≥ 0 (never for a validated configuration: q = r(V/b)², B3(V/b)²
+    /// or 0), where it would not be a bound. A block whose p is NaN counts as q, as in the
+    /// exact value. Rounding: the exact value computed in floating point exceeds its real
+    /// value by a few ulps at most; [`crate::models`] keeps a relative margin of 1e-6.
+    #[inline]
+    pub fn fastest_rate_squared_bound_per_s2(&self) -> Option<f64> {
+        let eq = &self.equations;
+        let trace = eq.gamma1_from_gamma1 + eq.aux_from_aux;
+        let det = eq.gamma1_from_gamma1 * eq.aux_from_aux - eq.gamma1_from_aux * eq.aux_from_gamma1;
+        let mut bound = 0.0;
+        let mut q_non_negative = det >= 0.0;
+        // `if x > bound` (one maxsd) rather than f64::max: the same where it matters here,
+        // a NaN p² is skipped by both.
+        let mut take = |x: f64| {
+            if x > bound {
+                bound = x;
+            }
+        };
+        take(trace * trace);
+        take(det);
+        for i in 0..3 {
+            let (p, q) = (eq.stall_damping_per_s[i], eq.stall_stiffness_per_s2[i]);
+            q_non_negative &= q >= 0.0;
+            take(p * p);
+            take(q);
+        }
+        if q_non_negative {
+            Some(bound)
+        } else {
+            None
+        }
+    }
+}
+
+/// The right-hand side of one 2-state block of [`rk4_step_equations`] at one stage.
+type BlockRates<'a> = dyn Fn(&StateEquations<f64>, f64, f64) -> (f64, f64) + 'a;
+
+/// One classical RK4 step of the state equations frozen at a step's start (`e0`), midpoint
+/// (`em`, both midpoint stages) and end (`e1`): bit for bit
+/// `ode::rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), x, h)`
+/// for instants with these equations. The four blocks (Γ1 and its auxiliary; the lift,
+/// moment and drag stall equations) are uncoupled, so the step is taken block by block,
+/// each element with the same operations in the same order as the vector form
+/// (x + k·h/2, then x + (((k1 + 2 k2) + 2 k3) + k4)·h/6), but with two numbers per block
+/// live at a time instead of four vectors of eight.
+#[inline]
+pub fn rk4_step_equations(
+    e0: &StateEquations<f64>,
+    em: &StateEquations<f64>,
+    e1: &StateEquations<f64>,
+    x: &StateOf<f64>,
+    h: f64,
+) -> StateOf<f64> {
+    let half = 0.5 * h;
+    let sixth = h / 6.0;
+    // RK4 of one block (a, b) with right-hand sides f(e, a, b) at the three stages.
+    let block = |f: &BlockRates<'_>, a: f64, b: f64| {
+        let k1 = f(e0, a, b);
+        let k2 = f(em, a + k1.0 * half, b + k1.1 * half);
+        let k3 = f(em, a + k2.0 * half, b + k2.1 * half);
+        let k4 = f(e1, a + k3.0 * h, b + k3.1 * h);
+        (
+            a + (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * sixth,
+            b + (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * sixth,
+        )
+    };
+    let mut out = *x;
+    // Γ1 and y, and the stall pairs: the right-hand sides of `OneraInstant::derivatives`.
+    let lift = |e: &StateEquations<f64>, g: f64, y: f64| e.lift_rates(g, y);
+    (out[state::LIFT_CIRCULATORY], out[state::LIFT_CIRCULATORY_AUX]) =
+        block(&lift, x[state::LIFT_CIRCULATORY], x[state::LIFT_CIRCULATORY_AUX]);
+    let stall_states = [
+        (state::LIFT_STALL, state::LIFT_STALL_RATE),
+        (state::MOMENT_STALL, state::MOMENT_STALL_RATE),
+        (state::DRAG_STALL, state::DRAG_STALL_RATE),
+    ];
+    for (i, (value, rate)) in stall_states.into_iter().enumerate() {
+        let stall = |e: &StateEquations<f64>, v: f64, r: f64| (r, e.stall_acceleration(i, v, r));
+        (out[value], out[rate]) = block(&stall, x[value], x[rate]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aero::{AeroConfig, AeroState, AirfoilKind, Motion};
+    use crate::ode::rk4_step_frozen;
+
+    /// Instants of both ONERA models and all three airfoil kinds' equations, attached and
+    /// deep in stall, at a varying speed (so the three differ in every coefficient).
+    fn instants(cfg: &AeroConfig) -> Vec<[crate::aero::AeroInstant<'_>; 3]> {
+        let mut out = Vec::new();
+        for (pitch_deg, rate) in [(3.0, 0.4), (14.0, 1.5), (19.0, -2.0), (24.0, 0.1), (-21.0, 3.0), (27.0, -0.7)] {
+            let m = |s: f64| Motion {
+                pitch_rad: (pitch_deg + 40.0 * rate * s).to_radians(),
+                pitch_rate_radps: rate,
+                pitch_acc_radps2: -30.0 * rate,
+                plunge_vel_mps: 0.3 - s,
+                plunge_acc_mps2: 2.0,
+                velocity_mps: 99.0 + 500.0 * s,
+                velocity_rate_mps2: 500.0,
+                ..Motion::default()
+            };
+            let h = 0.00314;
+            out.push([cfg.at_motion(&m(0.0)), cfg.at_motion(&m(0.5 * h)), cfg.at_motion(&m(h))]);
+        }
+        out
+    }
+
+    /// Truth: the vector form of RK4 over the instants' own `derivatives`
+    /// (`ode::rk4_step_frozen`). The block-by-block step gives the same bits.
+    #[test]
+    fn block_rk4_is_the_vector_rk4_bit_for_bit() {
+        let mut checked = 0;
+        for model in [ModelKind::Petot, ModelKind::Modified] {
+            for airfoil in [AirfoilKind::Naca0012, AirfoilKind::Naca23010] {
+                let cfg = AeroConfig { model, airfoil, ..AeroConfig::default() };
+                for [i0, im, i1] in instants(&cfg) {
+                    for scale in [0.0, 1.0, -3.5e3] {
+                        let x = AeroState::from_fn(|i, _| scale * (0.37 * i as f64 - 1.1).sin());
+                        for h in [0.00314, 1.0e-4, 0.02] {
+                            let vector = rk4_step_frozen(|y| i0.derivatives(y), |y| im.derivatives(y), |y| i1.derivatives(y), &x, h);
+                            let block = i0.rk4_step_to(&im, &i1, &x, h);
+                            assert_eq!(block.map(f64::to_bits), vector.map(f64::to_bits), "{model:?} {airfoil:?} h = {h}");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 2 * 6 * 3 * 3);
+    }
+
+    /// Truth: the fastest rate as defined (the largest root modulus of every block,
+    /// `fastest_rate_squared_per_s2`): the cheap bound is never below it.
+    #[test]
+    fn the_rate_bound_is_an_upper_bound() {
+        for model in [ModelKind::Petot, ModelKind::Modified] {
+            for airfoil in [AirfoilKind::Naca0012, AirfoilKind::Naca23010] {
+                let cfg = AeroConfig { model, airfoil, ..AeroConfig::default() };
+                for stages in instants(&cfg) {
+                    for i in stages {
+                        let exact = i.fastest_rate_squared_per_s2();
+                        let bound = i.fastest_rate_squared_bound_per_s2().expect("q >= 0 for a validated configuration");
+                        assert!(exact > 0.0 && bound >= exact, "{model:?} {airfoil:?}: bound {bound} < {exact}");
+                    }
+                }
+            }
+        }
     }
 }
