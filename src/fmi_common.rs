@@ -81,7 +81,7 @@ fn not_finite(v: &Variable, x: f64) -> String {
 /// What the layers check of a value of one variable before they set it, worked out once per
 /// instance ([`set_rules`]) instead of per value: the phases in which it may be set
 /// ([`settable`]), and whether the model's own check (`Model::check_*`) is to be asked.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SetRule {
     /// Bit `phase as u8` set where [`settable`] is true.
     phases: u8,

@@ -235,6 +235,43 @@ impl Resolved {
     }
 }
 
+/// What a value reference of fmi3Get/SetFloat64 stands for when it is a Float64 variable of the
+/// table, worked out once per instance ([`Instance::float64`]): the fast path of those calls.
+#[derive(Clone, Copy, Debug)]
+struct Float64Slot {
+    /// The table index, or [`Float64Slot::OTHER`]: anything else (time, an event indicator,
+    /// another type, unknown), left to the general path and its messages.
+    index: u32,
+    /// An array over the stations.
+    per_station: bool,
+    /// When it may be set and whether the model checks it.
+    rule: fmi_common::SetRule,
+}
+
+impl Float64Slot {
+    const OTHER: u32 = u32::MAX;
+}
+
+/// The [`Float64Slot`]s of an instance, by value reference: a table variable where
+/// [`Instance::resolve`] finds it as a Float64 one.
+fn float64_slots(fmi3: &Fmi3Description, set_rules: &[fmi_common::SetRule]) -> Vec<Float64Slot> {
+    let d = fmi3.base;
+    let other = Float64Slot { index: Float64Slot::OTHER, per_station: false, rule: fmi_common::SetRule::default() };
+    let mut slots = Vec::new();
+    for v in d.variables.iter().filter(|v| Fmi3Type::of(v.var_type) == Fmi3Type::Float64) {
+        let vr = v.value_reference;
+        let Some(i) = d.index_of(VarType::Real, vr) else { continue };
+        if Fmi3Type::of(d.variables[i].var_type) != Fmi3Type::Float64 {
+            continue;
+        }
+        if slots.len() <= vr as usize {
+            slots.resize(vr as usize + 1, other);
+        }
+        slots[vr as usize] = Float64Slot { index: i as u32, per_station: fmi3.per_station[i], rule: set_rules[i] };
+    }
+    slots
+}
+
 /// fmi3UpdateDiscreteStates' results.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DiscreteStatesUpdate {
@@ -279,6 +316,9 @@ pub struct Instance {
     undo: Vec<Box<dyn Model>>,
     /// Per table index: when it may be set and whether the model checks it ([`fmi_common::SetRule`]).
     set_rules: Vec<fmi_common::SetRule>,
+    /// Per value reference up to the largest Float64 one: the table variable it is, if it is a
+    /// Float64 one ([`Float64Slot`]), so that fmi3Get/SetFloat64 resolve each by one load.
+    float64: Vec<Float64Slot>,
     /// Per-station work arrays (reused).
     scratch: Vec<f64>,
 }
@@ -296,6 +336,7 @@ impl Instance {
             model.set_model_exchange();
         }
         let set_rules = fmi_common::set_rules(&*model);
+        let float64 = float64_slots(fmi3, &set_rules);
         Self {
             logger,
             state: MachineState::Instantiated,
@@ -312,6 +353,7 @@ impl Instance {
             saved_states: Vec::new(),
             undo: Vec::new(),
             set_rules,
+            float64,
             scratch: Vec::new(),
         }
     }
@@ -470,6 +512,51 @@ impl Instance {
     // ---------------------------------------------------------------- getters
 
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
+        if let Some(outcome) = self.get_float64_fast(vrs, out) {
+            return outcome;
+        }
+        self.get_float64_general(vrs, out)
+    }
+
+    /// The table slot of `vr` if it is a Float64 variable of the table.
+    #[inline]
+    fn float64_var(&self, vr: u32) -> Option<Float64Slot> {
+        self.float64.get(vr as usize).copied().filter(|s| s.index != Float64Slot::OTHER)
+    }
+
+    /// fmi3GetFloat64 when every value reference is a Float64 variable of the table and
+    /// `out` has their size: resolved by [`Self::float64`], read as the general path reads them
+    /// (same order, same messages). `None`: the general path decides (and words any refusal).
+    #[inline]
+    fn get_float64_fast(&mut self, vrs: &[u32], out: &mut [f64]) -> Option<Outcome> {
+        let n = self.n();
+        let mut needed = 0;
+        for &vr in vrs {
+            let s = self.float64_var(vr)?;
+            needed += if s.per_station { n } else { 1 };
+        }
+        if needed != out.len() {
+            return None;
+        }
+        let mut at = 0;
+        for &vr in vrs {
+            let s = self.float64_var(vr)?;
+            let i = s.index as usize;
+            let size = if s.per_station { n } else { 1 };
+            for (k, (slot, m)) in out[at..at + size].iter_mut().zip(self.stations.iter_mut()).enumerate() {
+                match m.get_real(i) {
+                    Ok(x) if x.is_finite() => *slot = x,
+                    Ok(x) => return Some(Err(self.non_finite(i, k, x))),
+                    Err(e) => return Some(Err(self.at_station(k, e))),
+                }
+            }
+            at += size;
+        }
+        Some(Ok(fmi3OK))
+    }
+
+    /// fmi3GetFloat64 for any value references (time, event indicators, refusals).
+    fn get_float64_general(&mut self, vrs: &[u32], out: &mut [f64]) -> Outcome {
         let mut found = Resolved::new(Fmi3Type::Float64);
         self.resolve_all(&mut found, vrs, out.len())?;
         let mut at = 0;
@@ -651,6 +738,9 @@ impl Instance {
     }
 
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
+        if self.set_float64_fast(vrs, values) {
+            return Ok(fmi3OK);
+        }
         self.set_values(
             Fmi3Type::Float64,
             vrs,
@@ -659,6 +749,50 @@ impl Instance {
             fmi_common::check_real,
             |m, i, x| m.set_real(i, x),
         )
+    }
+
+    /// fmi3SetFloat64 when every value reference is a Float64 variable of the table that may be
+    /// set now and that the model does not check, every value is finite and `values` has their
+    /// size: then the general path ([`Self::set_values`]) would check nothing more and apply
+    /// them in this order. Returns false, having set nothing, otherwise (the general path then
+    /// decides, with its messages).
+    #[inline]
+    fn set_float64_fast(&mut self, vrs: &[u32], values: &[f64]) -> bool {
+        let n = self.n();
+        let phase = self.state.phase();
+        let mut needed = 0;
+        for &vr in vrs {
+            let Some(s) = self.float64_var(vr) else { return false };
+            if !s.rule.settable_in(phase) || s.rule.model_checks {
+                return false;
+            }
+            let size = if s.per_station { n } else { 1 };
+            match values.get(needed..needed + size) {
+                Some(xs) if xs.iter().all(|x| x.is_finite()) => needed += size,
+                _ => return false,
+            }
+        }
+        if needed != values.len() {
+            return false;
+        }
+        let mut at = 0;
+        for &vr in vrs {
+            let Some(s) = self.float64_var(vr) else { return false };
+            let i = s.index as usize;
+            if s.per_station {
+                for (m, &x) in self.stations.iter_mut().zip(&values[at..at + n]) {
+                    m.set_real(i, x);
+                }
+                at += n;
+            } else {
+                let x = values[at];
+                for m in self.stations.iter_mut() {
+                    m.set_real(i, x);
+                }
+                at += 1;
+            }
+        }
+        true
     }
 
     pub fn set_int32(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
