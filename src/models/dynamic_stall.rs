@@ -688,6 +688,12 @@ impl DynamicStall {
         // The stages are built at sm.at(0.0), sm.at(0.5 h), sm.at(h) (`check_step_motion`).
         if n == 1 && config.stall_crossing_fraction(i0.motion(), i1.motion()).is_none() {
             // The common case: one substep per communication step, its stages already built.
+            if config.model == ModelKind::QuasiSteady {
+                // No state equations: RK4 of four zero slopes is x + (+0.0) for any finite step
+                // (h > 0, checked), which leaves every value as it is but turns -0.0 into +0.0:
+                // the same bits, without the four derivative calls.
+                return x.map(|v| v + 0.0);
+            }
             i0.rk4_step_to(im, i1, x, h)
         } else {
             // Each substep starts from the model at the previous one's end.
