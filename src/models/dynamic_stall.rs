@@ -15,6 +15,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use crate::variables::dynamic_stall::{idx, DESCRIPTION};
 
+/// `x + (+0.0)` per state: what RK4 of four zero slopes gives (out of line, so that the
+/// models with state equations step as before).
+#[inline(never)]
+fn unchanged_by_zero_slopes(x: &AeroState) -> AeroState {
+    x.map(|v| v + 0.0)
+}
+
 /// Most substeps one fmi2DoStep may take (about 0.1–0.5 s of CPU): a larger
 /// communication step is refused with a message instead of hanging the host.
 pub const MAX_SUBSTEPS_PER_STEP: f64 = 1.0e6;
@@ -684,16 +691,16 @@ impl DynamicStall {
         n: usize,
         h: f64,
     ) -> AeroState {
+        if n == 1 && config.model == ModelKind::QuasiSteady {
+            // No state equations (and no stall crossing to split at): RK4 of four zero slopes
+            // is x + (+0.0) for any finite step (h > 0, checked), which leaves every value as
+            // it is but turns -0.0 into +0.0: the same bits, without the four derivative calls.
+            return unchanged_by_zero_slopes(x);
+        }
         let [i0, im, i1] = stages;
         // The stages are built at sm.at(0.0), sm.at(0.5 h), sm.at(h) (`check_step_motion`).
         if n == 1 && config.stall_crossing_fraction(i0.motion(), i1.motion()).is_none() {
             // The common case: one substep per communication step, its stages already built.
-            if config.model == ModelKind::QuasiSteady {
-                // No state equations: RK4 of four zero slopes is x + (+0.0) for any finite step
-                // (h > 0, checked), which leaves every value as it is but turns -0.0 into +0.0:
-                // the same bits, without the four derivative calls.
-                return x.map(|v| v + 0.0);
-            }
             i0.rk4_step_to(im, i1, x, h)
         } else {
             // Each substep starts from the model at the previous one's end.
@@ -1818,6 +1825,24 @@ mod tests {
         assert_eq!(m.states.map(f64::to_bits), before.states.map(f64::to_bits));
         assert_eq!(m.time_now.to_bits(), before.time_now.to_bits());
         assert_eq!(m.previous_rates, before.previous_rates);
+    }
+
+    /// Truth: the generic RK4 (`ode::rk4_step_frozen`) of zero slopes, the quasi-steady
+    /// model's, gives the same bits as the shortcut, for the values where `x + 0.0` is not
+    /// `x` by value (-0.0), the extremes and a NaN.
+    #[test]
+    fn quasi_steady_shortcut_is_rk4_of_zero_slopes_bit_for_bit() {
+        let values = [-0.0, 0.0, 5e-324, -1.5, f64::MAX, f64::MIN_POSITIVE, 3.25, f64::NAN];
+        let x = AeroState::from_fn(|k, _| values[k % values.len()]);
+        for h in [1e-9, 0.00314, 1.0, 1e6] {
+            let zero = |_: &AeroState| AeroState::zeros();
+            let rk4 = crate::ode::rk4_step_frozen(zero, zero, zero, &x, h);
+            let fast = unchanged_by_zero_slopes(&x);
+            for k in 0..N_STATES {
+                assert_eq!(fast[k].to_bits(), rk4[k].to_bits(), "state {k}, h = {h}");
+            }
+        }
+        assert_eq!(unchanged_by_zero_slopes(&x)[0].to_bits(), 0.0f64.to_bits(), "-0.0 becomes +0.0, as in RK4");
     }
 
     /// Truth: a step commits its end time and substep count; states change only by it.
