@@ -1,9 +1,9 @@
 """Writes the CSV files of this folder from the MATLAB files of luizpancini/BL-DSM-JFS-2021.
 
-    .venv/bin/python data/mcalister1982/extract_frames.py [--repo GIT_DIR] [--out DIR] [--plot PNG] FRAME ...
+    .venv/bin/python data/mcalister1982/extract_frames.py --repo REPO [--out DIR] [--plot PNG] FRAME ...
 
-Reads `NASA Data/frame_<FRAME>.mat` at the repository's HEAD (`git --git-dir GIT_DIR show`; GIT_DIR
-is a bare or normal clone of https://github.com/luizpancini/BL-DSM-JFS-2021) and writes
+Reads `NASA Data/frame_<FRAME>.mat` at the repository's HEAD (`git -C REPO show`; REPO is a clone of
+https://github.com/luizpancini/BL-DSM-JFS-2021, with a work tree or bare) and writes
 frame<FRAME>_cl.csv, _cm.csv, _cd.csv: the digitized points in the order digitized, alpha in
 degrees as stored, the coefficient, both rounded to 4 decimals; the header line gives M, k and
 the motion alpha_0 + delta_alpha sin(k tau) (stored in radians, written in degrees). With --plot,
@@ -25,15 +25,14 @@ sys.path.insert(0, str(HERE.parents[1] / "python"))
 from dynstall.cli import ArgumentParser, fail, prog_name  # noqa: E402
 
 PROG = prog_name("data/mcalister1982/extract_frames.py")
-MIRROR = "/work/.mirror/luizpancini+BL-DSM-JFS-2021/repo"
 COEFS = ("cl", "cm", "cd")
 
 
-def read_frame(git_dir: str, frame: str) -> dict:
+def read_frame(repo: str, frame: str) -> dict:
     """The frame's MATLAB structure (scipy.io.loadmat, squeeze_me) from the repository's HEAD."""
     from scipy.io import loadmat
 
-    p = subprocess.run(["git", "--git-dir", git_dir, "show", f"HEAD:NASA Data/frame_{frame}.mat"],
+    p = subprocess.run(["git", "-C", repo, "show", f"HEAD:NASA Data/frame_{frame}.mat"],
                        capture_output=True)
     if p.returncode != 0:
         raise RuntimeError(f"frame {frame}: {p.stderr.decode(errors='replace').strip()}")
@@ -76,7 +75,7 @@ def main(argv=None) -> int:
     ap = ArgumentParser(prog=PROG, description="Write McAlister et al. (1982) frames of "
                         "luizpancini/BL-DSM-JFS-2021 as the CSV files of data/mcalister1982/.")
     ap.add_argument("frames", nargs="+", metavar="FRAME", help="frame numbers, e.g. 9208")
-    ap.add_argument("--repo", default=MIRROR, help="git directory of a clone of luizpancini/BL-DSM-JFS-2021")
+    ap.add_argument("--repo", required=True, help="a clone of luizpancini/BL-DSM-JFS-2021 (work tree or bare)")
     ap.add_argument("--out", default=str(HERE), help="folder the CSV files are written to")
     ap.add_argument("--plot", default="", help="PNG of the frames' loops written here; '' for none")
     args = ap.parse_args(argv)

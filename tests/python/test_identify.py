@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import pathlib
 import subprocess
 import sys
@@ -556,11 +557,11 @@ def test_cross_validation_with_petots_model_reaches_the_goal_of_issue_16(shipped
 def test_shipped_frames_are_the_source_repositorys_numbers(tmp_path):
     """The CSVs of data/mcalister1982/ are what data/mcalister1982/extract_frames.py writes from the .mat
     files of luizpancini/BL-DSM-JFS-2021 (the source of the digitization), byte for byte; a bad frame
-    argument exits 2 with one line. Skipped where no clone of that repository is at hand."""
+    argument exits 2 with one line. Runs where $BL_DSM_REPO names a clone of that repository."""
     script = DATA / "extract_frames.py"
-    mirror = pathlib.Path("/work/.mirror/luizpancini+BL-DSM-JFS-2021/repo")
-    if not mirror.is_dir():
-        pytest.skip(f"no clone of luizpancini/BL-DSM-JFS-2021 at {mirror}")
+    mirror = pathlib.Path(os.environ.get("BL_DSM_REPO", ""))
+    if not os.environ.get("BL_DSM_REPO") or not mirror.is_dir():
+        pytest.skip("set BL_DSM_REPO to a clone of luizpancini/BL-DSM-JFS-2021 to check the CSVs against it")
     frames = sorted({p.name[5:9] for p in DATA.glob("frame*_cl.csv")})
     assert {f[0] for f in FRAMES} | {f[0] for f in cv.EXTRA_FRAMES} == set(frames)
     p = subprocess.run([sys.executable, str(script), "--repo", str(mirror), "--out", str(tmp_path), *frames],
@@ -570,5 +571,5 @@ def test_shipped_frames_are_the_source_repositorys_numbers(tmp_path):
         for c in ident.COEFFICIENTS:
             name = f"frame{f}_{c}.csv"
             assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
-    bad = subprocess.run([sys.executable, str(script), "92x8"], capture_output=True, text=True, timeout=60)
+    bad = subprocess.run([sys.executable, str(script), "--repo", str(mirror), "92x8"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "92x8" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
