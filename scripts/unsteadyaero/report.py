@@ -30,8 +30,8 @@ INCLUSIVE = {
 def pretty(name):
     """'./dir/file.c:func' or '???:__mod_MOD_sub' -> 'func' / 'mod::sub'."""
     func = name.split(":", 1)[1] if ":" in name else name
-    m = re.match(r"^__(\w+?)_MOD_(\w+)$", func)
-    return f"{m.group(1)}::{m.group(2)}" if m else func
+    m = re.match(r"^__(\w+?)_MOD_(\w+)((?:\.\w+)*)$", func)  # gfortran's module procedures, .constprop.0 kept
+    return f"{m.group(1)}::{m.group(2)}{m.group(3)}" if m else func
 
 
 def read_listing(path):
@@ -149,6 +149,9 @@ def main():
             print("  top functions (self Ir per step): " + "; ".join(f"{t['function']} {t['ir_per_step']:,.0f}" for t in cg["vector"]["top15_self_ir_per_step"][:6]))
         t = block["time"]
         print(f"  time per step: user {t['user_us_per_step']:.3f} us, user+sys {t['cpu_us_per_step']:.3f} us, wall {t['wall_us_per_step']:.3f} us (medians of {t['repeats']})")
+        span = t["medians"][str(2 * a.steps)]["user_s"] - t["medians"][str(a.steps)]["user_s"]
+        if span < 0.2:
+            print(f"  warning: the timed difference is {span:.2f} s, against /usr/bin/time's 0.01 s resolution: use more --steps")
     if fmu:
         print("FMU beside: " + "; ".join(f"{k} {v['median_ns']:.0f} ns" for k, v in fmu["rows"].items()))
     print(f"uptime before: {result['uptime_before']}\nuptime after:  {result['uptime_after']}\nJSON: {a.json}")
