@@ -4,7 +4,9 @@ Reads, from --dir (default out/bench): core.json (cargo bench --bench core), cab
 (bench_cabi), fmpy.json (bench_fmpy.py), callgrind/*.out with their .txt (valgrind
 --tool=callgrind of bench_cabi's loop), callgrind-calls/*.out with their .txt (bench_cabi
 --callgrind-calls: the Model Exchange and directional-derivative calls) and callgrind-fmi3/N*.out
-with their .txt (bench_cabi --callgrind-fmi3: the FMI 3 blade loop per station count). Prints the table (medians, min–max, targets) and
+with their .txt (bench_cabi --callgrind-fmi3: the FMI 3 blade loop per station count), and
+unsteadyaero.json when it is there (scripts/bench-unsteadyaero: OpenFAST's UnsteadyAero driver step
+measured on this machine, with the FMU's station-step timed in the same window). Prints the table (medians, min–max, targets) and
 writes bench.json plus a dated copy. Needs only the standard library and callgrind_annotate.
 --quick records that the samples come from scripts/bench --quick (a short pass that checks
 that everything runs; its figures are not for comparison): "quick": true in bench.json.
@@ -39,12 +41,21 @@ TARGETS = {
     ("cabi", "instantiate_free", "modified", "-"): (20000.0, "≤ 20 µs"),
 }
 # Issue 13: a station-step through the FMI 3 C ABI ≥ 15× faster than one step of OpenFAST's
-# UnsteadyAero driver (≈ 3 µs/step on this kind of machine): ≤ 200 ns, at every blade size.
+# UnsteadyAero driver. The issue's estimate of that step, ≈ 3 µs/step on this kind of machine,
+# gives ≤ 200 ns at every blade size; scripts/bench-unsteadyaero measures the step itself
+# (unsteadyaero.json), and the speed-up against it is taken in the window where both ran.
 UNSTEADYAERO_STEP_NS = 3000.0
+SPEEDUP_GOAL = 15.0
 FMI3_STATIONS = (1, 8, 32, 128)
+# Targets that are lower bounds (met when the median is ≥ the limit); the rest are upper bounds.
+AT_LEAST = set()
 for _n in FMI3_STATIONS:
     TARGETS[("cabi", "fmi3_station_step", "modified", f"deep_stall N={_n}")] = (
-        UNSTEADYAERO_STEP_NS / 15, "≤ 200 ns (15× UnsteadyAero's 3 µs)")
+        UNSTEADYAERO_STEP_NS / SPEEDUP_GOAL, "≤ 200 ns (15× the issue's 3 µs estimate)")
+    for _name in ("speedup_fmi3_vs_unsteadyaero_measured", "ir_speedup_fmi3_vs_unsteadyaero"):
+        _key = ("derived", _name, "modified", f"deep_stall N={_n}")
+        TARGETS[_key] = (SPEEDUP_GOAL, "≥ 15× (the measured UnsteadyAero step)")
+        AT_LEAST.add(_key)
 
 # The order of the table.
 ORDER = [
@@ -58,6 +69,7 @@ ORDER = [
     "dd_me_column", "ratio_dd_me_column", "callgrind_ir_dd_me_column", "ir_ratio_dd_me_column",
     "cabi_step_beside_me",
     "fmi3_station_step", "ratio_fmi3_station_step", "speedup_fmi3_vs_unsteadyaero", "callgrind_ir_fmi3_station_step",
+    "ua_driver_step", "callgrind_ir_ua_driver_step", "speedup_fmi3_vs_unsteadyaero_measured", "ir_speedup_fmi3_vs_unsteadyaero",
     "ir_ratio_fmi3_station_step", "fmi3_blade_step", "fmi3_calls_per_step", "cabi_step_beside_fmi3",
     "fmpy_loop", "fmpy_loop_cpu", "fmpy_simulate", "fmu_share_of_fmpy_loop", "fmu_share_of_fmpy_simulate",
     "instantiate_free", "instantiate_init_free", "heap_per_instance", "heap_per_instance_stepped",
@@ -177,6 +189,44 @@ def callgrind_fmi3_rows(directory):
     return rows
 
 
+def unsteadyaero_rows(directory):
+    """The UnsteadyAero driver's step from unsteadyaero.json (scripts/bench-unsteadyaero), per UA
+    model: its user CPU time and Ir per step, and the FMU's speed-up against it. The time ratio
+    uses the FMU's station-steps timed in the same window (the machine's clock moves between
+    runs); the Ir ratio, which does not depend on the window, is derived with the callgrind rows."""
+    path = pathlib.Path(directory, "unsteadyaero.json")
+    if not path.is_file():
+        return []
+    ua = json.loads(path.read_text())
+    where = f"OpenFAST {ua.get('openfast_commit', '?')[:9]}, {ua.get('compiler', '?')}"
+    beside = ua.get("fmu_beside", {}).get("rows", {})
+    out = []
+    for m in ua.get("models", {}).values():
+        model = f"UAMod {m['UAMod']}"
+        t = m.get("time", {})
+        if "user_us_per_step" in t:
+            ua_ns = 1000.0 * t["user_us_per_step"]
+            out.append({"suite": "unsteadyaero", "name": "ua_driver_step", "model": model, "case": "deep_stall",
+                        "unit": "ns", "per": "step", "samples": [ua_ns],
+                        "note": f"{m.get('name', model)}: user CPU per driver step, 2N − N runs ({where})"})
+            if m["UAMod"] == 4:
+                for case, r in beside.items():
+                    name, _, fmu_case = case.partition(" ")
+                    if name == "fmi3_station_step":
+                        out.append({"suite": "derived", "name": "speedup_fmi3_vs_unsteadyaero_measured",
+                                    "model": "modified", "case": fmu_case, "unit": "x", "per": "UA step",
+                                    "samples": [ua_ns / r["median_ns"]],
+                                    "note": f"HGM driver step {ua_ns:.0f} ns / the station-step timed beside it "
+                                            f"({r['median_ns']:.0f} ns); goal ≥ 15"})
+        # Counted with glibc's memset on its vector loop (callgrind counts `rep stosb` per byte).
+        ir = m.get("ir_per_step") or m.get("callgrind", {}).get("vector", {}).get("ir_per_step")
+        if ir:
+            out.append({"suite": "unsteadyaero", "name": "callgrind_ir_ua_driver_step", "model": model,
+                        "case": "deep_stall", "unit": "Ir", "per": "step", "samples": [float(ir)],
+                        "note": f"{m.get('name', model)}: Ir per driver step, 2M − M callgrind runs ({where})"})
+    return out
+
+
 def derived_rows(rows):
     """fmi2DoStep alone (time × its share of the instructions) and the FMU's share of fmpy."""
     by = {(r["suite"], r["name"], r["model"], r["case"]): r for r in rows}
@@ -204,6 +254,11 @@ def derived_rows(rows):
             out.append({"suite": "derived", "name": "speedup_fmi3_vs_unsteadyaero", "model": model, "case": case,
                         "unit": "x", "per": "3 µs step", "samples": [UNSTEADYAERO_STEP_NS / x for x in r["samples"]],
                         "note": "3 µs (one UnsteadyAero driver step, issue 13) / fmi3_station_step; goal ≥ 15"})
+        ua_ir = by.get(("unsteadyaero", "callgrind_ir_ua_driver_step", "UAMod 4", "deep_stall"))
+        if suite == "callgrind" and name == "callgrind_ir_fmi3_station_step" and ua_ir:
+            out.append({"suite": "derived", "name": "ir_speedup_fmi3_vs_unsteadyaero", "model": model, "case": case,
+                        "unit": "x", "per": "UA step Ir", "samples": [ua_ir["samples"][0] / r["samples"][0]],
+                        "note": "Ir of one HGM driver step / callgrind_ir_fmi3_station_step; goal ≥ 15"})
         step = by.get(("callgrind", "callgrind_ir_per_step", model, "deep_stall"))
         if suite == "callgrind" and name == "callgrind_ir_fmi3_station_step" and step:
             out.append({"suite": "derived", "name": "ir_ratio_fmi3_station_step", "model": model, "case": case,
@@ -244,6 +299,7 @@ def main(argv=None) -> int:
     rows += callgrind_rows(d)
     rows += callgrind_call_rows(d)
     rows += callgrind_fmi3_rows(d)
+    rows += unsteadyaero_rows(d)
     rows += derived_rows(rows)
     order = {n: i for i, n in enumerate(ORDER)}
     model_order = {"quasi_steady": 0, "petot": 1, "modified": 2}
@@ -252,15 +308,16 @@ def main(argv=None) -> int:
     table = []
     for r in rows:
         med, lo, hi = summary(r["samples"])
-        target = TARGETS.get((r["suite"], r["name"], r["model"], r["case"]))
-        verdict = ""
+        key = (r["suite"], r["name"], r["model"], r["case"])
+        target = TARGETS.get(key)
+        verdict, met = "", None
         if target:
-            verdict = f"{target[1]}: {'met' if med <= target[0] else 'MISSED'}"
-        table.append(dict(r, median=med, min=lo, max=hi, target=target[1] if target else None,
-                          met=(med <= target[0]) if target else None))
-        r["_line"] = (f"{r['name']:<27} {r['model']:<13} {r['case']:<20} {fmt(med, r['unit']):>10} "
+            met = med >= target[0] if key in AT_LEAST else med <= target[0]
+            verdict = f"{target[1]}: {'met' if met else 'MISSED'}"
+        table.append(dict(r, median=med, min=lo, max=hi, target=target[1] if target else None, met=met))
+        r["_line"] = (f"{r['name']:<37} {r['model']:<13} {r['case']:<20} {fmt(med, r['unit']):>10} "
                       f"{fmt(lo, r['unit']):>10}–{fmt(hi, r['unit']):<10} {r['unit'] + '/' + r['per']:<19} {verdict}")
-    print(f"{'benchmark':<27} {'model':<13} {'case':<20} {'median':>10} {'min–max':^21} {'unit':<19} target")
+    print(f"{'benchmark':<37} {'model':<13} {'case':<20} {'median':>10} {'min–max':^21} {'unit':<19} target")
     for r in rows:
         print(r["_line"])
 

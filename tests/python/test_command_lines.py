@@ -201,6 +201,28 @@ def test_bench_report_records_quick(tmp_path):
     assert report["quick"] is True and report["meta"]["quick"] is True
 
 
+def test_bench_report_takes_the_unsteadyaero_step_it_is_given(tmp_path):
+    """unsteadyaero.json (scripts/bench-unsteadyaero) gives the speed-up against the measured
+    driver step: its time over the station-step timed beside it, its Ir over the FMU's, and the
+    goal of issue 13 (≥ 15×) is a lower bound: met at exactly 15, missed below."""
+    beside = {"fmi3_station_step deep_stall N=8": {"median_ns": 400.0},
+              "fmi3_station_step deep_stall N=128": {"median_ns": 500.0}}
+    (tmp_path / "unsteadyaero.json").write_text(json.dumps({
+        "openfast_commit": "2895884d2", "compiler": "gfortran",
+        "models": {"4": {"UAMod": 4, "name": "HGM", "time": {"user_us_per_step": 6.0}, "ir_per_step": 30000.0}},
+        "fmu_beside": {"rows": beside}}))
+    (tmp_path / "callgrind-fmi3").mkdir()
+    p = run([entry_point("dynstall-bench-report"), "--dir", str(tmp_path)])
+    assert p.returncode == 0, p.stderr
+    rows = {(r["name"], r["case"]): r for r in json.loads((tmp_path / "bench.json").read_text())["results"]}
+    assert rows[("ua_driver_step", "deep_stall")]["median"] == 6000.0
+    assert rows[("callgrind_ir_ua_driver_step", "deep_stall")]["median"] == 30000.0
+    at8 = rows[("speedup_fmi3_vs_unsteadyaero_measured", "deep_stall N=8")]
+    at128 = rows[("speedup_fmi3_vs_unsteadyaero_measured", "deep_stall N=128")]
+    assert (at8["median"], at8["met"]) == (15.0, True)
+    assert (at128["median"], at128["met"]) == (12.0, False)
+
+
 # --------------------------------------------------------------------------- README
 
 
