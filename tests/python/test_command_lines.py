@@ -201,6 +201,18 @@ def test_bench_report_records_quick(tmp_path):
     assert report["quick"] is True and report["meta"]["quick"] is True
 
 
+@pytest.mark.parametrize("args", [[], ["--openfast", "/nonexistent/openfast"], ["--openfast", ".", "--steps", "50"],
+                                  ["--openfast", ".", "--models", "4,x"], ["--openfast", ".", "--bogus"]])
+def test_bench_unsteadyaero_refuses_bad_arguments_in_one_line(args):
+    """scripts/bench-unsteadyaero with bad arguments: one line on stderr naming the problem, exit 2,
+    nothing built (no OpenFAST source is needed to check that)."""
+    p = run(["bash", str(REPO / "scripts" / "bench-unsteadyaero"), *args], timeout=30)
+    assert p.returncode == 2, (p.returncode, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("scripts/bench-unsteadyaero: "), p.stderr
+    assert p.stdout == "", p.stdout
+
+
 def test_bench_report_takes_the_unsteadyaero_step_it_is_given(tmp_path):
     """unsteadyaero.json (scripts/bench-unsteadyaero) gives the speed-up against the measured
     driver step: its time over the station-step timed beside it, its Ir over the FMU's, and the
