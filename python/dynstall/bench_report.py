@@ -197,7 +197,15 @@ def unsteadyaero_rows(directory):
     path = pathlib.Path(directory, "unsteadyaero.json")
     if not path.is_file():
         return []
-    ua = json.loads(path.read_text())
+    try:
+        ua = json.loads(path.read_text())
+        return _unsteadyaero_rows(ua)
+    except (ValueError, KeyError, TypeError, AttributeError, ZeroDivisionError) as e:
+        raise SystemExit(f"{PROG}: {path}: not a result of scripts/bench-unsteadyaero "
+                         f"({type(e).__name__}: {e}); run it again or remove the file")
+
+
+def _unsteadyaero_rows(ua: dict) -> list:
     where = f"OpenFAST {ua.get('openfast_commit', '?')[:9]}, {ua.get('compiler', '?')}"
     beside = ua.get("fmu_beside", {}).get("rows", {})
     out = []

@@ -214,16 +214,16 @@ def test_bench_unsteadyaero_refuses_bad_arguments_in_one_line(args):
 
 
 def test_bench_report_takes_the_unsteadyaero_step_it_is_given(tmp_path):
-    """unsteadyaero.json (scripts/bench-unsteadyaero) gives the speed-up against the measured
-    driver step: its time over the station-step timed beside it, its Ir over the FMU's, and the
-    goal of issue 13 (≥ 15×) is a lower bound: met at exactly 15, missed below."""
+    """unsteadyaero.json (scripts/bench-unsteadyaero) gives the driver's step and the speed-up
+    against it: its time over the station-step timed beside it (closed form: 6,000 / 400 = 15,
+    6,000 / 500 = 12), and the goal of issue 13 (≥ 15×) is a lower bound: met at exactly 15,
+    missed below. A file that is not such a result is refused in one line, exit 1."""
     beside = {"fmi3_station_step deep_stall N=8": {"median_ns": 400.0},
               "fmi3_station_step deep_stall N=128": {"median_ns": 500.0}}
     (tmp_path / "unsteadyaero.json").write_text(json.dumps({
         "openfast_commit": "2895884d2", "compiler": "gfortran",
         "models": {"4": {"UAMod": 4, "name": "HGM", "time": {"user_us_per_step": 6.0}, "ir_per_step": 30000.0}},
         "fmu_beside": {"rows": beside}}))
-    (tmp_path / "callgrind-fmi3").mkdir()
     p = run([entry_point("dynstall-bench-report"), "--dir", str(tmp_path)])
     assert p.returncode == 0, p.stderr
     rows = {(r["name"], r["case"]): r for r in json.loads((tmp_path / "bench.json").read_text())["results"]}
@@ -233,6 +233,10 @@ def test_bench_report_takes_the_unsteadyaero_step_it_is_given(tmp_path):
     at128 = rows[("speedup_fmi3_vs_unsteadyaero_measured", "deep_stall N=128")]
     assert (at8["median"], at8["met"]) == (15.0, True)
     assert (at128["median"], at128["met"]) == (12.0, False)
+    (tmp_path / "unsteadyaero.json").write_text('{"models": {"4": {"time": {"user_us_per_step": 6.0}}}}')
+    p = run([entry_point("dynstall-bench-report"), "--dir", str(tmp_path)])
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    assert p.stderr.strip().count("\n") == 0 and "unsteadyaero.json" in p.stderr and "UAMod" in p.stderr, p.stderr
 
 
 # --------------------------------------------------------------------------- README
