@@ -120,13 +120,25 @@ pub fn attenuation(frequency_hz: f64, at_hz: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::SQRT_2;
 
-    /// Fine explicit integration of p̈ = ωc²(u − p) − 2ζωc ṗ (RK4 at 1e-6 s): the truth the
+    // The truths below are written from the second-order Butterworth low-pass itself
+    // (docs/options.md, "rates = filtered"), not from this module's DAMPING, angular,
+    // group_delay_s and attenuation, so that a wrong constant or helper fails here: the
+    // second-order Butterworth polynomial is s² + √2 s + 1 (in s/ωc), so 2ζωc = √2 ωc, the group
+    // delay at zero frequency is 2ζ/ωc = √2/ωc, and |H(i2πf)| = 1/√(1 + (f/fc)⁴); ωc = 2π fc.
+
+    /// ωc of a cut-off `fc` Hz.
+    fn omega_c(fc: f64) -> f64 {
+        2.0 * PI * fc
+    }
+
+    /// Fine explicit integration of p̈ = ωc²(u − p) − √2 ωc ṗ (RK4 at 1e-6 s): the truth the
     /// closed form must meet.
     fn integrate(omega: f64, p: f64, q: f64, u: impl Fn(f64) -> f64, t_end: f64) -> (f64, f64) {
         let n = (t_end / 1e-6).round() as usize;
         let h = t_end / n as f64;
-        let f = |t: f64, p: f64, q: f64| (q, omega * omega * (u(t) - p) - 2.0 * DAMPING * omega * q);
+        let f = |t: f64, p: f64, q: f64| (q, omega * omega * (u(t) - p) - SQRT_2 * omega * q);
         let (mut p, mut q) = (p, q);
         for i in 0..n {
             let t = i as f64 * h;
@@ -143,7 +155,7 @@ mod tests {
     /// Truth: the ODE itself, integrated finely, for a ramp input from a state off rest.
     #[test]
     fn the_closed_form_advance_is_the_ode_for_a_ramp() {
-        let omega = angular(80.0);
+        let omega = omega_c(80.0);
         let c = FilterChannel { value: 0.3, rate: -2.0, input: 0.25, input_slope: 0.0 };
         let dt = 0.0037;
         let next = c.advanced(omega, dt, 0.31);
@@ -153,12 +165,12 @@ mod tests {
     }
 
     /// Truth: a ramp u = g t is differentiated exactly once the transient has died
-    /// (the filter's DC gain is 1): rate → g, acceleration → 0, p → u − g 2ζ/ωc (the group
-    /// delay); and the advance is the same in one interval or in many.
+    /// (the filter's DC gain is 1): rate → g, acceleration → 0, p → u − g √2/ωc (the
+    /// Butterworth group delay 2ζ/ωc); and the advance is the same in one interval or in many.
     #[test]
     fn a_ramp_is_differentiated_exactly_after_the_group_delay() {
         let (f, g) = (50.0, 3.0);
-        let omega = angular(f);
+        let omega = omega_c(f);
         let mut c = FilterChannel::at_rest(0.0);
         for k in 1..=200 {
             c = c.advanced(omega, 1e-3, g * k as f64 * 1e-3);
@@ -166,7 +178,10 @@ mod tests {
         let (rate, acc) = c.rates(omega);
         assert!((rate - g).abs() < 1e-9 * g, "{rate}");
         assert!(acc.abs() < 1e-6, "{acc}");
-        assert!((c.input - c.value - g * group_delay_s(f)).abs() < 1e-12);
+        let butterworth_delay_s = SQRT_2 / omega_c(f);
+        assert!((c.input - c.value - g * butterworth_delay_s).abs() < 1e-12);
+        // and the module's helper says the same
+        assert!((group_delay_s(f) - butterworth_delay_s).abs() < 1e-15 * butterworth_delay_s);
         let one = FilterChannel::at_rest(0.0).advanced(omega, 0.2, g * 0.2);
         assert!((one.value - c.value).abs() < 1e-12 && (one.rate - c.rate).abs() < 1e-9);
     }
@@ -176,7 +191,7 @@ mod tests {
     #[test]
     fn a_sinusoid_is_attenuated_by_the_butterworth_gain() {
         let (fc, f) = (40.0, 120.0);
-        let omega = angular(fc);
+        let omega = omega_c(fc);
         let w = 2.0 * PI * f;
         let dt = 1e-5;
         let mut c = FilterChannel::at_rest(0.0);
@@ -188,8 +203,16 @@ mod tests {
                 peak = peak.max(c.value.abs());
             }
         }
-        let expected = attenuation(fc, f);
-        // The input's straight segments of 1e-5 s cut a 120 Hz sine's amplitude by < 1e-6.
-        assert!((peak / expected - 1.0).abs() < 2e-3, "{peak} vs {expected}");
+        let butterworth = 1.0 / (1.0 + (f / fc).powi(4)).sqrt();
+        assert!((attenuation(fc, f) - butterworth).abs() < 1e-15, "the module's helper");
+        // The input is the sine through straight segments of dt: its fundamental has the
+        // amplitude sinc²(ω dt/2) = 1 − (ω dt)²/12 + … (4.7e-6 less at 120 Hz), and the peak is
+        // sampled every dt, so it falls short of the true one by at most 1 − cos(ω dt/2) = 7.1e-6.
+        let half = 0.5 * w * dt;
+        let expected = butterworth * (half.sin() / half).powi(2);
+        let sampling = 1.0 - half.cos();
+        let error = peak / expected - 1.0;
+        // Measured −8.4e-10 here (−4.7e-6 against |H| alone); the bound: twice the sampling's.
+        assert!(error.abs() < 2.0 * sampling, "{peak} vs {expected}: {error:e}");
     }
 }
