@@ -231,6 +231,7 @@ def main(argv=None) -> int:
     if not os.path.isfile(args.airfoil_file):
         ap.bad("airfoil_file", f"{args.airfoil_file}: no such file")
     out = args.out or os.path.splitext(args.airfoil_file)[0] + ".csv"
+    ap.check_output("--out", out)
     try:
         t = convert(args.airfoil_file, out, args.table, (args.col_alpha, args.col_cl, args.col_cd, args.col_cm),
                     args.alpha_range)

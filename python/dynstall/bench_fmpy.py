@@ -90,6 +90,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     p.check_at_least("--steps", args.steps, 1)
     p.check_at_least("--repeats", args.repeats, 1)
+    p.check_output("--json", args.json)
     p.arguments_checked()
     if not pathlib.Path(args.fmu).is_file():
         p.bad("--fmu", f"{args.fmu} not found (build it with scripts/build-fmu)")

@@ -24,7 +24,7 @@ import statistics
 import subprocess
 import sys
 
-from .cli import ArgumentParser, prog_name
+from .cli import ArgumentParser, fail, prog_name
 
 PROG = prog_name("dynstall-bench-report")
 
@@ -308,6 +308,9 @@ def main(argv=None) -> int:
     rows += callgrind_call_rows(d)
     rows += callgrind_fmi3_rows(d)
     rows += unsteadyaero_rows(d)
+    if not rows:  # nothing measured: an empty table would pass for a report
+        return fail(p.prog, f"{d}: no benchmark results there (core.json, cabi.json, fmpy.json, callgrind*/, "
+                            "unsteadyaero.json: scripts/bench writes them)")
     rows += derived_rows(rows)
     order = {n: i for i, n in enumerate(ORDER)}
     model_order = {"quasi_steady": 0, "petot": 1, "modified": 2}

@@ -3,6 +3,8 @@
 - Arguments are checked before any work. A bad one prints ONE line on stderr,
   ``<prog>: error: argument --name: <what is wrong, naming the value>``, no usage block and
   no traceback, and exits 2 (`ArgumentParser.error`, also used by argparse's own checks).
+  An output that cannot be written where it is asked for (`check_output`) is a bad argument
+  too: found before the work, not at its end.
 - A run that fails or diverges exits 1 with the reason (`fail`).
 - Help texts give every option's default (`HelpFormatter`) and, in the help string, its unit.
 - Long loops show progress (`Progress`): a tqdm bar with an ETA on a terminal, plain lines
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import pathlib
 import sys
 import time
 
@@ -81,6 +84,28 @@ class ArgumentParser(argparse.ArgumentParser):
     def check_below(self, option: str, value: float, bound: float, why: str = ""):
         if not value < bound:
             self.bad(option, f"{value:g}: must be < {bound:g}{' (' + why + ')' if why else ''}")
+
+    def check_output(self, option: str, path, folder: bool = False):
+        """An output the run will write — a file, or a folder with folder=True — can be written
+        there: it is not of the other kind, and the nearest part of its path that exists is a
+        writable folder (what is missing the run creates). Checked before any work, so a long
+        run does not end on a path it cannot write. '' or None: no output, nothing checked."""
+        if path is None or str(path) == "":
+            return
+        p = pathlib.Path(path)
+        if p.exists():
+            if folder and not p.is_dir():
+                self.bad(option, f"{path}: exists and is not a folder")
+            if not folder and p.is_dir():
+                self.bad(option, f"{path}: is a folder, not a file")
+        existing = p if folder else p.parent
+        existing = pathlib.Path(os.path.abspath(existing))
+        while not existing.exists():
+            existing = existing.parent
+        if not existing.is_dir():
+            self.bad(option, f"{path}: cannot be created ({existing} is not a folder)")
+        if not os.access(existing, os.W_OK | os.X_OK):
+            self.bad(option, f"{path}: cannot be written ({existing} is not writable)")
 
 
 def fail(prog: str, message: str) -> int:

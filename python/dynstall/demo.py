@@ -55,6 +55,7 @@ def check(p: ArgumentParser, args):
     p.check_positive("--amplitude-deg", args.amplitude_deg, "deg", allow_zero=True)
     p.check_at_least("--cycles", args.cycles, 1)
     p.check_at_least("--steps-per-cycle", args.steps_per_cycle, 2)
+    p.check_output("--out", args.out, folder=True)
     p.arguments_checked()
     if not pathlib.Path(args.fmu).is_file():
         p.bad("--fmu", f"{args.fmu} not found (build it with scripts/build-fmu)")

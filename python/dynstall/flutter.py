@@ -694,6 +694,7 @@ def main(argv=None) -> int:
     speeds = parse_speeds(parser, args.speeds)
     section_params, aero_params = split_sets(parser, args.set)
     check_physics(parser, args.cg_offset, speeds, section_params, aero_params)
+    parser.check_output("--out", args.out, folder=True)
     parser.arguments_checked()
     fmu_dir = pathlib.Path(args.fmu_dir)
     for name in ("DynamicStall.fmu", "AirfoilSection.fmu"):

@@ -153,7 +153,7 @@ LOOP_KEYS = {"data", "name", "mach", "k", "mean", "amplitude", "motion", "semich
 def parse_loop(spec: str, defaults: dict) -> Loop:
     """A Loop from `key=value,key=value` (keys LOOP_KEYS; data= may repeat), with `defaults`
     for the keys not given."""
-    values, files = dict(defaults), []
+    values, files, given = dict(defaults), [], set()
     for item in filter(None, (s.strip() for s in spec.split(","))):
         if "=" not in item:
             raise IdentifyError(f"--loop {spec!r}: `{item}` is not key=value")
@@ -164,17 +164,24 @@ def parse_loop(spec: str, defaults: dict) -> Loop:
             files.append(value)
         else:
             values[key] = value
+            given.add(key)
     if not files:
         raise IdentifyError(f"--loop {spec!r}: no data=FILE")
     for key in ("mach", "k", "mean", "amplitude"):
         if values.get(key) is None:
             raise IdentifyError(f"--loop {spec!r}: `{key}` not given (in the loop or as --{key})")
-    try:
-        mach, k, mean, amp, b = (float(values[x]) for x in ("mach", "k", "mean", "amplitude", "semichord"))
-    except ValueError as e:
-        raise IdentifyError(f"--loop {spec!r}: {e}") from None
-    if not (0 < mach < 1 and k > 0 and amp > 0 and b > 0):
-        raise IdentifyError(f"--loop {spec!r}: need 0 < mach < 1, k > 0, amplitude > 0, semichord > 0")
+    numbers = {}
+    for key, need, ok in (("mach", "0 < mach < 1", lambda x: 0 < x < 1), ("k", "k > 0", lambda x: x > 0),
+                          ("mean", "a finite number", lambda x: True), ("amplitude", "amplitude > 0", lambda x: x > 0),
+                          ("semichord", "semichord > 0", lambda x: x > 0)):
+        where = "" if key in given else f" (from --{key})"  # the value and where it came from
+        try:
+            numbers[key] = float(values[key])
+        except ValueError:
+            raise IdentifyError(f"--loop {spec!r}: {key} = {values[key]!r}{where}: not a number") from None
+        if not (math.isfinite(numbers[key]) and ok(numbers[key])):
+            raise IdentifyError(f"--loop {spec!r}: {key} = {values[key]}{where}: need {need}")
+    mach, k, mean, amp, b = (numbers[x] for x in ("mach", "k", "mean", "amplitude", "semichord"))
     motion = values.get("motion", "sin")
     if motion not in ("sin", "cos"):
         raise IdentifyError(f"--loop {spec!r}: motion must be sin or cos, not {motion!r}")
@@ -939,10 +946,18 @@ def check_arguments(ap: ArgumentParser, args):
     ap.check_positive("--min-damping", args.min_damping, allow_zero=True)
     ap.check_positive("--tol", args.tol)
     ap.check_positive("--semichord", args.semichord, "m")
-    for key in ("mach", "k", "mean", "amplitude"):
-        value = getattr(args, key)
-        if value is not None:
-            ap.check_finite(f"--{key}", value)
+    if args.mach is not None:
+        ap.check_positive("--mach", args.mach)
+        ap.check_below("--mach", args.mach, 1.0, "a subsonic Mach number")
+    if args.k is not None:
+        ap.check_positive("--k", args.k)
+    if args.mean is not None:
+        ap.check_finite("--mean", args.mean, "deg")
+    if args.amplitude is not None:
+        ap.check_positive("--amplitude", args.amplitude, "deg")
+    ap.check_output("--json", args.json)
+    ap.check_output("--report", args.report)
+    ap.check_output("--plot", args.plot)
     option = "--loop"
     try:
         defaults = {"mach": args.mach, "k": args.k, "mean": args.mean, "amplitude": args.amplitude,
@@ -1004,7 +1019,28 @@ def check_arguments(ap: ArgumentParser, args):
         ap.bad(option, text)
     if not pathlib.Path(args.fmu).is_file():
         ap.bad("--fmu", f"{args.fmu}: no FMU there (build it with scripts/build-fmu)")
+    check_polar_files(ap, args, loops + predict)
     return loops, predict, start, fixed, hold, bounds, fit
+
+
+def check_polar_files(ap: ArgumentParser, args, loops):
+    """airfoil=table: each loop's polar_file is a file (parse_loop made it absolute) or a name
+    in the FMU's resources/; else a bad argument, before the FMU refuses it in a run."""
+    import zipfile
+
+    tables = [l for l in loops if l.airfoil == "table" and not os.path.isfile(l.polar_file)]
+    if not tables:
+        return
+    try:
+        with zipfile.ZipFile(args.fmu) as zf:
+            resources = {n.removeprefix("resources/") for n in zf.namelist() if n.startswith("resources/")}
+    except (OSError, zipfile.BadZipFile) as e:
+        ap.bad("--fmu", f"{args.fmu}: not an FMU ({e})")
+    for l in tables:
+        if l.polar_file not in resources:
+            option = "--polar-file" if l.polar_file == args.polar_file else "--loop"
+            ap.bad(option, f"loop {l.name}: polar_file {l.polar_file}: no such file, nor a file in the FMU's "
+                           f"resources/ ({', '.join(sorted(r for r in resources if r)) or 'none'})")
 
 
 def main(argv=None) -> int:

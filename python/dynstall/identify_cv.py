@@ -693,6 +693,9 @@ def check_arguments(ap, args):
             if not args.no_static and abs(l.mach - M_REF) > MACH_WINDOW + 1e-12:
                 ap.bad(option, f"loop {l.name}: mach = {l.mach:g} is more than {MACH_WINDOW:g} from {M_REF:g}, "
                                "where the one fitted static stall region applies (give --no-static)")
+    ap.check_output("--out-dir", args.out_dir, folder=True)
+    for option in ("--summary", "--plot", "--train-plot", "--polar-plot"):
+        ap.check_output(option, getattr(args, option[2:].replace("-", "_")))
     ap.arguments_checked()
     if not pathlib.Path(args.fmu).is_file():
         ap.bad("--fmu", f"{args.fmu}: no FMU there (build it with scripts/build-fmu)")

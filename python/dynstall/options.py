@@ -23,7 +23,7 @@ import sys
 
 import numpy as np
 
-from .cli import ArgumentParser, Progress, fail, prog_name
+from .cli import ArgumentParser, Progress, prog_name
 from .fmu import PAPER_START, Fmu
 from .paths import DEFAULT_FMU, REPO
 
@@ -76,8 +76,8 @@ def main(argv=None) -> int:
     if not out.is_dir():
         ap.bad("--out", f"{args.out}: not a folder")
     ap.arguments_checked()
-    if not pathlib.Path(args.fmu).exists():
-        return fail(PROG, f"{args.fmu} not found: build it with scripts/build-fmu")
+    if not pathlib.Path(args.fmu).is_file():
+        ap.bad("--fmu", f"{args.fmu} not found (build it with scripts/build-fmu)")
     import matplotlib
 
     matplotlib.use("Agg")

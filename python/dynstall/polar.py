@@ -60,6 +60,7 @@ def main(argv=None) -> int:
     ap.check_positive("--limit", args.limit, "deg")
     if args.limit > 180:
         ap.bad("--limit", f"{args.limit:g} deg: must be at most 180")
+    ap.check_output("--out", args.out)
     ap.arguments_checked()
     out = args.out or str(RESOURCES / f"naca0012_M{args.mach:g}.csv")
     theta_d = 15 * (1 - args.mach**2)

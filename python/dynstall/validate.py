@@ -310,6 +310,9 @@ def main(argv=None) -> int:
     committed = out_dir / "summary.json"
     if args.check and not committed.is_file():
         parser.bad("--check", f"{shown(committed)} not found: nothing to compare with (run scripts/validate first)")
+    if not args.check:  # --check writes nothing
+        parser.check_output("--out", out_dir, folder=True)
+        parser.check_output("--fmu-docs", fmu_docs, folder=True)
     parser.arguments_checked()
     if not pathlib.Path(args.fmu).is_file():
         parser.bad("--fmu", f"{args.fmu} not found (build it with scripts/build-fmu)")

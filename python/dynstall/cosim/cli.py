@@ -123,6 +123,7 @@ def check(p: ArgumentParser, args):
             check_cg_offset(p, "--sweep", cg)
     else:
         check_cg_offset(p, "--cg-offset", args.cg_offset)
+    p.check_output("--out", args.out, folder=True)
     p.arguments_checked()
     fmu_dir = pathlib.Path(args.fmu_dir)
     if args.coupling != "monolithic":

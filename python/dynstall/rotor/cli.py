@@ -175,6 +175,7 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     cfg = check(parser, args)
+    parser.check_output("--out", args.out, folder=True)
     parser.arguments_checked()
     fmu_dir = pathlib.Path(args.fmu_dir)
     if not fmu_path(fmu_dir, 2).is_file() and not fmu_path(fmu_dir, 3).is_file():

@@ -221,6 +221,7 @@ def check(p: ArgumentParser, args):
         if not sec.cg_offset_is_definite(args.cg_offset):
             p.bad("--cg-offset", f"{args.cg_offset:g}: |cg_offset| must be < {sec.cg_offset_limit():.6f} "
                                  "(the section's mass matrix must be positive definite)")
+    p.check_output("--out", args.out, folder=True)
     p.arguments_checked()
     if not pathlib.Path(args.ssp).is_file():
         p.bad("--ssp", f"{args.ssp}: no such file (build it with scripts/build-ssp)")

@@ -268,7 +268,11 @@ def main(argv=None) -> int:
     if not section.cg_offset_is_definite(args.cg_offset):
         p.bad("--cg-offset", f"{args.cg_offset:g}: |cg_offset| must be < {section.cg_offset_limit():.6f} "
                              "(the section's mass matrix must be positive definite)")
+    p.check_output("--out", args.out)
     p.arguments_checked()
+    for name in ("DynamicStall.fmu", "AirfoilSection.fmu", "PrescribedMotion.fmu"):
+        if not (pathlib.Path(args.fmu_dir) / name).is_file():
+            p.bad("--fmu-dir", f"{args.fmu_dir}: no {name} there (build it with scripts/build-fmu)")
     try:
         path = build(args.out, args.fmu_dir, args.cg_offset)
     except (OSError, ValueError) as e:

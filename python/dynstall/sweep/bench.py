@@ -332,6 +332,7 @@ def main(argv=None) -> int:
     p.check_positive("--duration", args.duration, "s")
     p.check_positive("--tiny-duration", args.tiny_duration, "s")
     p.check_positive("--idle", args.idle, "s", allow_zero=True)
+    p.check_output("--out", args.out)
     p.arguments_checked()
     # two clusters: the second's scheduler finds the HTTP port 8787 taken and picks another
     warnings.filterwarnings("ignore", message="Port 8787 is already in use")

@@ -303,10 +303,13 @@ def main(argv=None) -> int:
         p.bad("--retry-errors", "only with --resume")
     if args.flutter is not None and not pathlib.Path(args.flutter).is_file():
         p.bad("--flutter", f"{args.flutter}: no such file")
+    if not pathlib.Path(args.spec).is_file():
+        p.bad("SPEC.toml", f"{args.spec}: no such file")
     try:
         spec = load_spec(args.spec)
     except SpecError as e:
         p.error(f"{args.spec}: {e}")
+    p.check_output("--out", args.out, folder=True)
     p.arguments_checked()
     try:
         return run(spec, args, pathlib.Path(args.out))
