@@ -155,14 +155,30 @@ def jacobian(duration=20.0, transient=10.0):
 
 
 def main(argv=None) -> int:
-    from ..cli import ArgumentParser
+    """Exit 0 measured, 1 a prerequisite is missing or a run failed (one line: what and why),
+    2 a bad argument."""
+    import subprocess
+
+    from ..cli import ArgumentParser, fail
+    from ..paths import FMU_DIR
 
     commands = {"coupling": coupling, "steps": steps, "route": route, "lyapunov": lyapunov,
                 "jacobian": jacobian}
     p = ArgumentParser(prog="dynstall-aeroelastic-study", description=__doc__)
     p.add_argument("command", choices=list(commands), help="the measurement to run")
     args = p.parse_args(argv)
-    commands[args.command]()
+    p.arguments_checked()
+    missing = [str(f) for f in (FMU_DIR / "DynamicStall.fmu", FMU_DIR / "AirfoilSection.fmu") if not f.is_file()]
+    if missing:
+        return fail(p.prog, f"{' and '.join(missing)} not found (scripts/aeroelastic builds the FMUs)")
+    try:
+        commands[args.command]()
+    except subprocess.CalledProcessError as e:  # the monolithic integrator (or its build) refused
+        why = (e.stderr or "").strip().splitlines()
+        return fail(p.prog, f"{args.command}: {' '.join(map(str, e.cmd[:1]))} failed (exit {e.returncode})"
+                            f"{': ' + why[-1] if why else ''}")
+    except Exception as e:  # an FMU that refused a run: the reason, no traceback
+        return fail(p.prog, f"{args.command}: the run failed: {type(e).__name__}: {e}")
     return 0
 
 
