@@ -4,7 +4,8 @@
 //! real printf-style logger and a percent-encoded resource URI — and drives it:
 //! instances, steps, serialized state round trips, errors seen as errors.
 //!
-//! Skips (with a message) only when the .fmu has not been built: `scripts/build-fmu`.
+//! Fails (with a message) when the .fmu has not been built (`scripts/build-fmu`; `scripts/test`
+//! builds it before `cargo test`): a missing archive is never a silent pass.
 //! Truth: FMI 2.0 (the importer's view of status codes and the C API), docs/contract.md,
 //! sections "Behaviour", "FMU state" and "Errors and logging".
 
@@ -48,14 +49,10 @@ fn take_messages(name: &str) -> Vec<(log::Level, String)> {
     mine.into_iter().map(|(l, _, m)| (l, m)).collect()
 }
 
-fn packaged(id: &str) -> Option<PathBuf> {
+fn packaged(id: &str) -> PathBuf {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/fmu").join(format!("{id}.fmu"));
-    if path.is_file() {
-        Some(path)
-    } else {
-        println!("SKIPPED: {} has not been built (run scripts/build-fmu, as scripts/test does first)", path.display());
-        None
-    }
+    assert!(path.is_file(), "{} has not been built (run scripts/build-fmu, as scripts/test does first)", path.display());
+    path
 }
 
 struct Fmu {
@@ -63,9 +60,9 @@ struct Fmu {
 }
 
 impl Fmu {
-    fn load(id: &str) -> Option<Fmu> {
+    fn load(id: &str) -> Fmu {
         capture(); // installed before any instance logs
-        let path = packaged(id)?;
+        let path = packaged(id);
         let import: Fmi2Import = fmi::import::from_path(&path).unwrap_or_else(|e| panic!("fmi crate cannot import {path:?}: {e}"));
         let md = import.model_description();
         assert_eq!(md.fmi_version, "2.0");
@@ -73,7 +70,7 @@ impl Fmu {
         assert_eq!(cs.model_identifier, id);
         assert_eq!(cs.can_get_and_set_fmu_state, Some(true));
         assert_eq!(cs.can_serialize_fmu_state, Some(true));
-        Some(Fmu { import })
+        Fmu { import }
     }
 
     fn vr(&self, name: &str) -> u32 {
@@ -125,7 +122,7 @@ fn run(inst: &mut InstanceCS, inputs: &[u32], outputs: &[u32], t0: f64, n: usize
 
 #[test]
 fn dynamic_stall_through_the_fmi_crate() {
-    let Some(fmu) = Fmu::load("DynamicStall") else { return };
+    let fmu = Fmu::load("DynamicStall");
     let inputs = [fmu.vr("pitch"), fmu.vr("pitch_rate")];
     let outputs: Vec<u32> = fmu.reals("output").into_iter().map(|(_, vr)| vr).collect();
     assert!(outputs.len() >= 8, "outputs CL, CM, CD, lift, moment, drag, alpha_eff, mach");
@@ -196,7 +193,7 @@ fn dynamic_stall_through_the_fmi_crate() {
 
 #[test]
 fn airfoil_section_through_the_fmi_crate() {
-    let Some(fmu) = Fmu::load("AirfoilSection") else { return };
+    let fmu = Fmu::load("AirfoilSection");
     let inputs = [fmu.vr("lift"), fmu.vr("moment")];
     let outputs: Vec<u32> = fmu.reals("output").into_iter().map(|(_, vr)| vr).collect();
     let loads = |t: f64| [200.0 * (20.0 * t).sin(), 20.0 * (20.0 * t + 1.0).sin()];
@@ -224,7 +221,7 @@ fn airfoil_section_through_the_fmi_crate() {
 /// Both packaged FMUs (two copies of the one library) loaded in one process at once.
 #[test]
 fn both_fmus_in_one_process() {
-    let (Some(ds), Some(section)) = (Fmu::load("DynamicStall"), Fmu::load("AirfoilSection")) else { return };
+    let (ds, section) = (Fmu::load("DynamicStall"), Fmu::load("AirfoilSection"));
     let a = ds.instance("together-ds");
     let b = section.instance("together-section");
     for k in 0..100 {

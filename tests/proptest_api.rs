@@ -654,10 +654,9 @@ fn run_budget() -> Option<std::time::Duration> {
 }
 
 fn random_sequences(model_id: &str) {
-    let Some(m) = model(model_id) else {
-        println!("{model_id} is not served by this library yet: skipped");
-        return;
-    };
+    // Both models are served by the library: a model missing from its list is a failure, never a
+    // silent pass of the random sequences.
+    let m = model(model_id).unwrap_or_else(|| panic!("{model_id} is not served by this library"));
     let config = Config { cases: cases(), failure_persistence: None, max_shrink_iters: 2000, ..Config::default() };
     let mut runner = TestRunner::new(config);
     let initialize = prop_oneof![3 => Just(true), 1 => Just(false)];

@@ -53,9 +53,11 @@ FMI3_OK, FMI3_ERROR = 0, 3
 
 @pytest.fixture(scope="module", autouse=True)
 def _fmus_exist():
+    # scripts/build-fmu writes every one of them (scripts/test runs it first): a missing archive is
+    # a failure, never a skip that would pass the whole FMI 3 suite unseen
     for f in (DS2, DS3, SECTION3):
         if not f.exists():
-            pytest.skip(f"{f} not built (bash scripts/build-fmu)")
+            pytest.fail(f"{f} not built: build it with scripts/build-fmu (scripts/test does)")
 
 
 @pytest.fixture(scope="module")

@@ -169,8 +169,9 @@ def test_library_exports_the_whole_fmi2_and_fmi3_api_and_only_it(unzip_dir):
     artifacts): it exports every function of both standards' headers and nothing else."""
     library = unzip_dir / "binaries" / "linux64" / "DynamicStall.so"
     nm = shutil.which("nm")
-    if nm is None:
-        pytest.skip("nm (binutils) not installed")
+    # binutils (nm) comes with the linker the Rust toolchain needs to build the library at all:
+    # missing is a broken machine, a failure rather than a skip that would hide the export check
+    assert nm is not None, "nm (binutils) not installed: apt-get install binutils"
     listing = subprocess.run([nm, "-D", "--defined-only", str(library)],
                              capture_output=True, text=True, check=True).stdout
     functions = {parts[2] for parts in (line.split() for line in listing.splitlines())

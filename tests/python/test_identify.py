@@ -554,10 +554,25 @@ def test_cross_validation_with_petots_model_reaches_the_goal_of_issue_16(shipped
     assert_goal_of_issue_16(shipped_cv_petot, "petot")
 
 
+def test_extract_frames_refuses_bad_arguments_in_one_line(tmp_path):
+    """data/mcalister1982/extract_frames.py checks its arguments before it reads the repository, so this
+    runs everywhere (the byte-for-byte check below needs a clone): a frame that is not a number and a
+    --repo that is not a directory each exit 2 with one line naming the argument and the value."""
+    script = DATA / "extract_frames.py"
+    for args, words in ((["--repo", str(tmp_path), "92x8"], ["FRAME", "92x8"]),
+                        (["--repo", str(tmp_path / "none"), "9217"], ["--repo", str(tmp_path / "none")])):
+        p = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, timeout=60)
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, (args, p.returncode, p.stderr)
+        assert all(w in lines[0] for w in words), (words, lines[0])
+    assert not list(tmp_path.glob("frame*.csv"))  # nothing written
+
+
 def test_shipped_frames_are_the_source_repositorys_numbers(tmp_path):
     """The CSVs of data/mcalister1982/ are what data/mcalister1982/extract_frames.py writes from the .mat
     files of luizpancini/BL-DSM-JFS-2021 (the source of the digitization), byte for byte; a bad frame
-    argument exits 2 with one line. Runs where $BL_DSM_REPO names a clone of that repository."""
+    argument exits 2 with one line. Runs where $BL_DSM_REPO names a clone of that repository (the CI has
+    none: it skips there; the argument checks above run everywhere)."""
     script = DATA / "extract_frames.py"
     mirror = pathlib.Path(os.environ.get("BL_DSM_REPO", ""))
     if not os.environ.get("BL_DSM_REPO") or not mirror.is_dir():

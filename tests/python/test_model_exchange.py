@@ -38,9 +38,10 @@ MODELS = {"quasi_steady": 1, "petot": 2, "modified": 3}
 
 @pytest.fixture(scope="module", autouse=True)
 def _fmus_exist():
+    # a missing archive is a failure, never a skip (scripts/build-fmu writes both; scripts/test runs it)
     for f in (DS, SECTION):
         if not f.exists():
-            pytest.skip(f"{f} not built (bash scripts/build-fmu)")
+            pytest.fail(f"{f} not built: build it with scripts/build-fmu (scripts/test does)")
 
 
 # ------------------------------------------------------------- ME = CS on the paper's case

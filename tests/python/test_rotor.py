@@ -217,9 +217,10 @@ def test_low_speed_stations(fmu_path):
     assert np.all(np.isfinite(res.beta)) and np.all(np.isfinite(res.hub["thrust"]))
 
 
-@pytest.mark.skipif(not FMI3_FMU.is_file(), reason=f"no FMI 3 FMU at {FMI3_FMU}")
 @pytest.mark.parametrize("model", ["quasi_steady", "modified"])
 def test_fmi3_arrays_equal_fmi2_instances_bit_for_bit(fmu_path, tmp_path, model):
+    if not FMI3_FMU.is_file():  # scripts/build-fmu writes it: missing is a failure, not a skip
+        pytest.fail(f"no FMI 3 FMU at {FMI3_FMU}: build it with scripts/build-fmu, or set DYNSTALL_FMI3_FMU")
     fmu_dir = tmp_path / "fmus"
     (fmu_dir / "fmi3").mkdir(parents=True)
     (fmu_dir / "DynamicStall.fmu").symlink_to(FMU_DIR / "DynamicStall.fmu")

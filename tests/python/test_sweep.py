@@ -20,12 +20,11 @@ import subprocess
 import sys
 import time
 
+import distributed  # noqa: F401  (pinned in scripts/requirements.txt: missing is a failure, not a skip)
+import pyarrow.parquet as pq
 import pytest
 
-pytest.importorskip("distributed")
-pq = pytest.importorskip("pyarrow.parquet")
-
-from dynstall.sweep import driver, runner, spec as sp  # noqa: E402
+from dynstall.sweep import driver, runner, spec as sp
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 FMU_DIR = REPO / "target" / "fmu"
@@ -395,7 +394,6 @@ def test_flutter_case_equals_the_flutter_tool():
 
 def test_rotor_case_reads_its_summary():
     """The rotor tool through the same mechanism: its summary.json's fields are the row's."""
-    pytest.importorskip("dynstall.rotor.cli")
     s = sp.parse_spec('tool = "rotor"\n[fixed]\nplot = false\nstations = 3\nsteps-per-rev = 36\n'
                       '[vary]\nrevolutions = [2]\n')
     fmus = {n: (FMU_DIR / n).read_bytes() for n in s.tool.fmus}
