@@ -90,7 +90,8 @@ def test_the_issues_ramp_to_zero_is_finite_and_the_loads_vanish():
     # Greenberg's added mass and the circulatory rate response at V_min = 1 m/s, the data's CL,
     # and the circulatory lag of a 50 m/s2 deceleration (the states at most hold the circulation
     # of the speed one time constant b/V_min earlier: 99 m/s x 2 pi alpha / V_min at worst).
-    bound = 1.0008 * 1.6 + (math.pi + 2 * math.pi * K_RATE) * B * w0_rate + 2 * math.pi * 8 * DEG * 99.0
+    bound = (1.0008 * naca0012_cl_max_over_circle() + (math.pi + 2 * math.pi * K_RATE) * B * w0_rate
+             + 2 * math.pi * 8 * DEG * 99.0)
     assert np.max(np.abs(r["CL"])) < bound
     low = vt < 1.0
     assert np.any(r["regime"][low] == 1)
