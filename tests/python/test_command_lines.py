@@ -288,3 +288,158 @@ def test_committed_validation_summary_links_the_figures_stored_once():
     assert not re.search(r"20\d\d-\d\d-\d\d|Generated in", text)
     numbers = json.loads((REPO / "docs" / "validation" / "summary.json").read_text())
     assert len(numbers) > 200 and all(isinstance(v, float) for v in numbers.values())
+
+
+# --------------------------------------------------------------------------- the audit's fixes
+# Truth: the conventions of dynstall.cli (module docstring): a bad argument — here an output
+# path that cannot be created, a loop value out of its range, a file that does not exist — is
+# ONE stderr line `<prog>: error: argument <name>: <value>…`, exit 2, no traceback, before any
+# work; a run with nothing to do or that fails is one line and exit 1. None of these needs the
+# FMI: they stop at the argument checks (or, for the polar file, at a listing of the FMU's zip).
+
+LOOP = "data=data/mcalister1982/frame9217_cl.csv,mach=0.29,k=0.098,mean=15,amplitude=10"
+LOOP_9210 = LOOP.replace("9217", "9210")
+BLOCKED = "{tmp}/a_file/x"  # under a regular file: no folder can be created there
+
+
+@pytest.mark.parametrize("name, args, option", [
+    ("dynstall-demo", ["--out", BLOCKED], "--out"),
+    ("dynstall-aeroelastic", ["--out", BLOCKED], "--out"),
+    ("dynstall-identify", ["--loop", LOOP, "--json", BLOCKED], "--json"),
+    ("dynstall-identify", ["--loop", LOOP, "--plot", BLOCKED], "--plot"),
+    ("dynstall-identify", ["--cross-validate", "--loop", LOOP, "--loop", LOOP_9210, "--out-dir", BLOCKED], "--out-dir"),
+    ("dynstall-identify", ["--cross-validate", "--loop", LOOP, "--loop", LOOP_9210, "--summary", BLOCKED],
+     "--summary"),
+    ("dynstall-validate", ["--out", BLOCKED], "--out"),
+    ("dynstall-validate", ["--fmu-docs", BLOCKED], "--fmu-docs"),
+    ("dynstall-aerodyn2csv", ["tests/data/synthetic_cambered.dat", "--out", BLOCKED], "--out"),
+    ("dynstall-make-polar", ["--out", BLOCKED], "--out"),
+    ("dynstall-bench-fmpy", ["--json", BLOCKED], "--json"),
+    ("dynstall-flutter", ["--out", BLOCKED], "--out"),
+    ("dynstall-rotor", ["--out", BLOCKED], "--out"),
+    ("dynstall-sweep", ["docs/sweeps/table3.toml", "--out", BLOCKED], "--out"),
+    ("dynstall-bench-sweep", ["--out", BLOCKED], "--out"),
+    ("dynstall-build-ssp", ["--out", BLOCKED], "--out"),
+    ("dynstall-cosim-libcosim", ["--out", BLOCKED], "--out"),
+])
+def test_an_output_that_cannot_be_created_is_a_bad_argument(tmp_path, name, args, option):
+    """Before: a traceback (NotADirectoryError / FileExistsError) at the end of the run — after
+    12 s of runs for validate, after the whole fit for identify — or exit 1 after the work."""
+    (tmp_path / "a_file").write_text("")
+    args = [a.format(tmp=tmp_path) for a in args]
+    line = one_error_line(run([entry_point(name), *args], timeout=60), option, str(tmp_path / "a_file" / "x"))
+    assert line.startswith(f"{name}: error:") and "not a folder" in line, line
+
+
+def test_an_output_folder_that_is_a_file_is_a_bad_argument(tmp_path):
+    (tmp_path / "f").write_text("")
+    one_error_line(run([entry_point("dynstall-demo"), "--out", str(tmp_path / "f")]), "--out", "is not a folder")
+
+
+@pytest.mark.parametrize("loop, args, words", [
+    (LOOP.replace("mach=0.29,", ""), ["--mach", "-1"], ["--mach", "-1"]),
+    (LOOP.replace("mach=0.29,", ""), ["--mach", "1"], ["--mach", "1", "< 1"]),
+    (LOOP.replace("k=0.098,", ""), ["--k", "0"], ["--k", "0"]),
+    (LOOP.replace(",amplitude=10", ""), ["--amplitude", "-1"], ["--amplitude", "-1"]),
+    (LOOP + ",mach=5", [], ["--loop", "mach = 5", "0 < mach < 1"]),
+    (LOOP.replace("k=0.098", "k=inf"), [], ["--loop", "k = inf", "k > 0"]),
+    (LOOP.replace("mean=15", "mean=nan"), [], ["--loop", "mean = nan"]),
+    (LOOP.replace("amplitude=10", "amplitude=x"), [], ["--loop", "amplitude = 'x'", "not a number"]),
+])
+def test_identify_names_the_loop_value_out_of_range(loop, args, words):
+    """Before: `need 0 < mach < 1, k > 0, amplitude > 0, semichord > 0` for any of them, without
+    the value; k = inf and mean = nan were accepted."""
+    one_error_line(run([entry_point("dynstall-identify"), "--loop", loop, *args]), *words)
+
+
+def test_identify_refuses_a_polar_file_that_is_nowhere(fmu_path, tmp_path):
+    """airfoil=table with a polar_file that is neither a file nor in the FMU's resources/: exit 2
+    naming it (before: exit 1 from fmi2EnterInitializationMode, after the FMU was loaded)."""
+    common = ["--loop", LOOP, "--fmu", str(fmu_path), "--json", str(tmp_path / "i.json"), "--plot", ""]
+    one_error_line(run([entry_point("dynstall-identify"), *common, "--airfoil", "table", "--polar-file",
+                        "/no/such.csv"]), "--polar-file", "/no/such.csv", "naca0012_M0.3.csv")
+    one_error_line(run([entry_point("dynstall-identify"), *common[:1], LOOP + ",airfoil=table,polar_file=nope.csv",
+                        *common[2:]]), "--loop", "nope.csv")
+
+
+@pytest.mark.parametrize("name, args, words", [
+    ("dynstall-build-ssp", ["--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
+    ("dynstall-options-figures", ["--fmu", "/no/such.fmu", "--out", "."], ["--fmu", "/no/such.fmu"]),
+    ("dynstall-sweep", ["/no/such.toml", "--out", "{tmp}/sweep"], ["SPEC.toml", "/no/such.toml"]),
+])
+def test_a_missing_input_is_a_bad_argument(tmp_path, name, args, words):
+    """Before: exit 1 without the option's name (build-ssp, options-figures); the spec's path
+    printed twice without the argument's name (sweep)."""
+    line = one_error_line(run([entry_point(name), *[a.format(tmp=tmp_path) for a in args]]), *words)
+    assert line.count(words[1]) == 1, line
+
+
+def test_bench_report_without_results_fails(tmp_path):
+    """An empty --dir: exit 1, one line naming it, nothing written (before: an empty table, exit 0)."""
+    p = run([entry_point("dynstall-bench-report"), "--dir", str(tmp_path)])
+    assert p.returncode == 1 and "Traceback" not in p.stderr, (p.returncode, p.stderr)
+    assert p.stderr.strip().count("\n") == 0 and str(tmp_path) in p.stderr, p.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_aeroelastic_study_without_the_fmus_fails_in_one_line(monkeypatch, capsys, tmp_path):
+    """Before: a traceback from the first run."""
+    from dynstall import paths
+    from dynstall.cosim import study
+
+    monkeypatch.setattr(paths, "FMU_DIR", tmp_path)
+    assert study.main(["steps"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "DynamicStall.fmu" in err[0] and "not found" in err[0], err
+
+
+@pytest.mark.parametrize("script, args, code, words", [
+    ("build-fmu", ["--bogus"], 2, ["unknown option", "--bogus"]),
+    ("build-fmu", ["NoSuchModel"], 2, ["unknown FMU", "NoSuchModel", "DynamicStall"]),
+    ("build-fmu", ["../modelDescription/DynamicStall"], 2, ["unknown FMU"]),
+    ("valgrind", ["--bogus"], 2, ["unknown option", "--bogus"]),
+    ("valgrind", ["no_such_test"], 2, ["unknown test target", "no_such_test", "lifecycle"]),
+])
+def test_build_scripts_refuse_bad_arguments_before_building(script, args, code, words):
+    """Before: build-fmu exit 1 (and an option taken for an FMU id); valgrind passed them to
+    cargo (exit 1, ten lines)."""
+    p = run(["bash", str(REPO / "scripts" / script), *args], timeout=30)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == code and len(lines) == 1, (p.returncode, p.stderr)
+    assert lines[0].startswith(f"scripts/{script}: ") and all(w in lines[0] for w in words), lines
+    assert "cargo" not in p.stderr and "Compiling" not in p.stderr
+
+
+def test_valgrind_help_builds_nothing():
+    p = run(["bash", str(REPO / "scripts" / "valgrind"), "--help"], timeout=30)
+    assert p.returncode == 0 and "scripts/valgrind TEST..." in p.stdout and not p.stderr, (p.stdout, p.stderr)
+
+
+@pytest.mark.parametrize("wrapper, args, words", [
+    ("demo", ["--fmu", "/no/such.fmu"], ["--fmu", "/no/such.fmu"]),
+    ("options-figures", ["--fmu", "/no/such.fmu", "--out", "."], ["--fmu", "/no/such.fmu"]),
+    ("flutter", ["--out", BLOCKED], ["--out", "a_file"]),
+])
+def test_wrappers_refuse_before_building(tmp_path, wrapper, args, words):
+    """scripts/demo and scripts/options-figures with --fmu build nothing (as scripts/identify);
+    an output that cannot be created is caught by the wrapper's check-only pass, before the build."""
+    (tmp_path / "a_file").write_text("")
+    p = run(["bash", str(REPO / "scripts" / wrapper), *[a.format(tmp=tmp_path) for a in args]], timeout=60)
+    line = one_error_line(p, *words)
+    assert line.startswith(f"scripts/{wrapper}: error:"), line
+    assert "Compiling" not in p.stderr and "Finished" not in p.stderr
+
+
+def test_check_output_accepts_what_can_be_created(tmp_path):
+    """The check refuses only what cannot be written: a missing chain of folders under a
+    writable one, an existing file to overwrite, '' (no output) all pass."""
+    p = cli.ArgumentParser(prog="t")
+    p.check_output("--out", tmp_path / "a" / "b" / "c", folder=True)
+    p.check_output("--json", tmp_path / "new" / "x.json")
+    (tmp_path / "old.json").write_text("{}")
+    p.check_output("--json", tmp_path / "old.json")
+    p.check_output("--plot", "")
+    p.check_output("--report", None)
+    with pytest.raises(SystemExit) as e:
+        p.check_output("--json", tmp_path)  # a folder where a file goes
+    assert e.value.code == 2
