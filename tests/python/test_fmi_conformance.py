@@ -309,7 +309,23 @@ def test_life_cycle_through_fmpy(new_instance, model_description):
 
 
 def test_simulate_fmu_the_way_a_user_would(fmu_path):
-    """fmpy.simulate_fmu with an input table and enumeration start values."""
+    """fmpy.simulate_fmu with an input table and enumeration start values.
+
+    Truths that the start values and the table reached the FMU, at the right times:
+    - t = 0, θ = 15 deg at rest, initial_state = steady (the default): CL, CM, CD are Appendix I's
+      static polar at M = 99/330 (Eqs. A1-A6, dynstall.polar.appendix_i, an independent
+      transcription), and with model = petot (2) C(0) = 1: the modified model's C(0) = A3/B3 of
+      Eq. 15 would put CL 1.3e-3 higher;
+    - alpha_eff = θ (no plunge) from the fourth output point on (the differentiator has its three
+      samples from there; at t = 0 exactly): fmpy sets the table's
+      input at t_k and reads at t_k+1, where the FMU holds the input extrapolated with its
+      differentiated rates (default rates = differentiate; the three-point formulas of
+      test_differentiate.py: θ̇ off by (h²/3)θ⃛, θ̈ by hθ⃛), so by Taylor the error is
+      θ⃛·h³ (1/6 + 1/3 + 1/2) = θ⃛·h³ ≤ 5°·40³·(1 ms)³ = 5.6e-6 rad (measured 5.58e-6; the next
+      term is O(ωh) = 4 % of it: 10 % margin). A table read one sample late would be off by
+      θ̇·h = 3.5e-3 rad."""
+    from dynstall.polar import appendix_i
+
     t = np.linspace(0.0, 0.2, 201)
     theta = np.radians(10.0 + 5.0 * np.cos(40.0 * t))
     signals = np.array(list(zip(t, theta)), dtype=[("time", np.float64), ("pitch", np.float64)])
@@ -320,6 +336,14 @@ def test_simulate_fmu_the_way_a_user_would(fmu_path):
     for name in ("CL", "CM", "CD", "alpha_eff"):
         assert np.all(np.isfinite(result[name])), name
     assert np.max(result["CL"]) > 0.5  # 5–15 deg of pitch lifts
+    static = appendix_i(15.0, 99.0 / 330.0)
+    for name, want in zip(("CL", "CD", "CM"), static):
+        assert abs(result[name][0] - want) < 1e-12, (name, result[name][0], want)
+    h = 0.001
+    jerk_max = math.radians(5.0) * 40.0**3
+    alpha_error = np.abs(result["alpha_eff"] - np.radians(10.0 + 5.0 * np.cos(40.0 * result["time"])))
+    assert alpha_error[0] == 0.0
+    assert np.max(alpha_error[3:]) <= 1.1 * jerk_max * h**3, np.max(alpha_error[3:])
 
 
 def test_documentation_lists_every_variable(fmu_path, model_description):
