@@ -113,7 +113,9 @@ def test_free_vibration_at_the_uncoupled_natural_frequencies(new_section, step):
     exact_phi = math.sqrt(K_PHI / I_PHI) / (2 * math.pi)
     print(f"step {step}: heave {f_h:.5f} Hz (closed form {exact_h:.5f}, paper 3.74), "
           f"torsion {f_phi:.5f} Hz (closed form {exact_phi:.5f}, paper 12.72)")
-    assert abs(f_h / 3.74 - 1) < 0.005 and abs(f_phi / 12.72 - 1) < 0.005
+    # The paper's values are printed to 0.01 Hz: within half of that (plus the 2e-4 of the
+    # closed-form check below); measured 3.7425 and 12.717 Hz.
+    assert abs(f_h - 3.74) <= 0.005 + 2e-4 * f_h and abs(f_phi - 12.72) <= 0.005 + 2e-4 * f_phi
     assert abs(f_h / exact_h - 1) < 2e-4 and abs(f_phi / exact_phi - 1) < 2e-4
     # Undamped and exact: the amplitude does not change.
     assert abs(np.max(np.abs(y[-400:, 0])) / 0.01 - 1) < 1e-3

@@ -5,7 +5,7 @@ Truth: L = ½ρS[πb(Ẇ0 + ½Ẇ1) + V(2πW0 + 2πW1)], M = ½ρS·2b[−(π/4)
 (3π/16)bẆ1], W0 = ḣ + Vθ, W1 = bθ̇ (θ in rad), S = 2b·span; CL = L/(qS), CM = M/(qS·2b),
 q = ½ρV². The FMU runs model=quasi_steady, rates=inputs, fed the exact analytic rates.
 Compared: the least-squares harmonics (amplitude and phase) of the FMU's CL, CM, lift,
-moment after the first cycle, and every sample, to 1e-6 relative.
+moment after the first cycle, and every sample, to 1e-12 relative (round-off: see RELATIVE_TOLERANCE).
 """
 
 import math
@@ -23,7 +23,11 @@ from conftest import (
     run_motion,
 )
 
-RELATIVE_TOLERANCE = 1e-6
+# The closed form and the FMU are the same algebra on the same inputs, so they differ by round-off
+# only (the coefficients, and the least-squares harmonics of both): measured ≤ 4.8e-15 (a small
+# third harmonic in pulsating flow), ≤ 4.4e-16 sample by sample; 1e-12 leaves 200 times that for
+# another libm. An f32 π (2.8e-8) or a rounded constant in the code fails it.
+RELATIVE_TOLERANCE = 1e-12
 DEG = math.pi / 180.0
 
 
