@@ -41,43 +41,45 @@ impl AeroInstant<'_> {
 
 #[cfg(test)]
 mod tests {
-    use crate::aero::airfoil::{naca0012_stall_angle_deg, StaticAirfoil};
-    use crate::aero::{AeroConfig, AirfoilKind, ModelKind, Motion};
+    use crate::aero::tests::{paper_p0, paper_static_polar};
+    use crate::aero::{AeroConfig, ModelKind, Motion};
 
     fn at_rest(pitch_deg: f64) -> Motion {
         Motion { pitch_rad: pitch_deg.to_radians(), velocity_mps: 99.0, ..Motion::default() }
     }
 
     /// Truth: Appendix I's static polar, Cz = CzL − ΔCz, Cm = CmL − ΔCm, Cd = CdL − ΔCd
-    /// (Eqs. A1–A6), at rest, attached and stalled: the loads at the fixed point are the
-    /// static curves (Petot: C(0) = 1), times C(0) = A3/B3 (Eq. 15) on the circulatory lift
-    /// of the modified model; and the fixed point's derivatives vanish.
+    /// (Eqs. A1–A6), as re-typed independently of the airfoil module in `aero::tests`
+    /// (`paper_static_polar`), at rest, attached and stalled: the loads at the fixed point are
+    /// the static curves (Petot: C(0) = 1), with C(0) = A3/B3 of Eq. 15 (0.0439425/0.0439075,
+    /// typed here too) on the circulatory lift p0 θ of the modified model; the stall deltas switch
+    /// on at θd = 15(1 − M²) deg (Appendix I, below Eq. A2); and the fixed point's derivatives
+    /// vanish. The two transcriptions evaluate the same formulas in another order: they agree to
+    /// round-off (measured ≤ 1.4e-15; bound 1e-12).
     #[test]
     fn the_loads_at_the_fixed_point_are_the_static_polar() {
+        let mach: f64 = 99.0 / 330.0;
+        let theta_d = 15.0 * (1.0 - mach * mach);
+        let mut worst: f64 = 0.0;
         for model in [ModelKind::Petot, ModelKind::Modified] {
+            let c0 = if model == ModelKind::Modified { 0.0439425 / 0.0439075 } else { 1.0 };
             for deg in [-20.0, 4.0, 12.0, 14.5, 18.0, 24.6, 30.0] {
                 let cfg = AeroConfig { model, ..AeroConfig::default() };
-                let m = at_rest(deg);
-                let instant = cfg.at_motion(&m);
+                let instant = cfg.at_motion(&at_rest(deg));
                 let x = instant.fixed_point();
                 let dx = instant.derivatives(&x);
                 assert!(dx.amax() < 1e-9 * (1.0 + x.amax()), "{model:?} {deg}: {dx}");
-                let mach = 99.0 / 330.0;
-                let air = StaticAirfoil::at_mach(AirfoilKind::Naca0012, mach);
-                let linear = air.linear(deg);
-                let delta = air.stall_deltas(deg);
-                let c0 = match model {
-                    ModelKind::Modified => cfg.lift_deficiency.a3 / cfg.lift_deficiency.b3,
-                    _ => 1.0,
-                };
+                let (cz, cm, cd) = paper_static_polar(deg, mach);
+                let cl = cz + (c0 - 1.0) * paper_p0(mach) * deg;
                 let loads = instant.loads(&x);
-                let stalled = deg.abs() >= naca0012_stall_angle_deg(mach);
-                assert_eq!(delta.lift != 0.0, stalled, "{deg}");
-                assert!((loads.cl - (c0 * linear.lift - delta.lift)).abs() < 1e-12, "{model:?} {deg}: CL {}", loads.cl);
-                assert!((loads.cm - (linear.moment - delta.moment)).abs() < 1e-12, "{model:?} {deg}: CM {}", loads.cm);
-                assert!((loads.cd - (linear.drag - delta.drag)).abs() < 1e-12, "{model:?} {deg}: CD {}", loads.cd);
+                assert_eq!(loads.stalled, f64::abs(deg) >= theta_d, "{deg}");
+                for (name, got, want) in [("CL", loads.cl, cl), ("CM", loads.cm, cm), ("CD", loads.cd, cd)] {
+                    worst = worst.max((got - want).abs());
+                    assert!((got - want).abs() < 1e-12, "{model:?} {deg} deg: {name} {got} vs Appendix I {want}");
+                }
             }
         }
+        println!("largest |load − Appendix I| at the fixed points: {worst:e}");
     }
 
     /// Truth: the quasi-steady model has no states.

@@ -13,7 +13,7 @@ const DEG: f64 = PI / 180.0;
 // Independent transcriptions of the paper's formulas (re-typed, not taken from the module).
 
 /// Eq. A1: p0 = 0.10 (1 − M⁸)/√(1 − M²), per degree.
-fn paper_p0(m: f64) -> f64 {
+pub(super) fn paper_p0(m: f64) -> f64 {
     0.10 * (1.0 - m.powi(8)) / (1.0 - m * m).sqrt()
 }
 
@@ -23,7 +23,7 @@ fn paper_sigma(m: f64) -> f64 {
 }
 
 /// Appendix I static polar (Cz, Cm, Cd) at `theta_deg`, written for θ ≥ 0 and mirrored here.
-fn paper_static_polar(theta_deg: f64, m: f64) -> (f64, f64, f64) {
+pub(super) fn paper_static_polar(theta_deg: f64, m: f64) -> (f64, f64, f64) {
     let t = theta_deg.abs();
     let sign = theta_deg.signum();
     let p0 = paper_p0(m);
@@ -47,6 +47,11 @@ fn paper_static_polar(theta_deg: f64, m: f64) -> (f64, f64, f64) {
     };
     (p0 * theta_deg - sign * dcz, 0.0 - sign * dcm, 0.008 - dcd)
 }
+
+/// Eq. 15's coefficients as printed (A1 = 0.50, A2 = 0.393, A3 = 0.0439425, B2 = 0.5515,
+/// B3 = 0.0439075), re-typed here rather than taken from `LiftDeficiency::default()`, so that a
+/// wrong default fails the tests below instead of moving their truth with it.
+pub(super) const PAPER_EQ15: LiftDeficiency = LiftDeficiency { a1: 0.50, a2: 0.393, a3: 0.0439425, b2: 0.5515, b3: 0.0439075 };
 
 /// Second-order C(k) of Eq. 15 at s = ik.
 fn paper_ck_second_order(ck: &LiftDeficiency, k: f64) -> Complex<f64> {
@@ -155,7 +160,7 @@ fn eq17_realization_matches_direct_second_order_integration() {
     for airfoil in [AirfoilKind::Naca0012, AirfoilKind::Naca23010] {
         let cfg = config(ModelKind::Modified, airfoil);
         let b = cfg.semichord_m;
-        let ck = cfg.lift_deficiency;
+        let ck = PAPER_EQ15;
         let prescribed = Prescribed {
             pitch_rad: Harmonic { mean: 6.0 * DEG, amplitude: 5.0 * DEG, omega: 25.0, phase: 0.4 },
             plunge_m: Harmonic { mean: 0.0, amplitude: 0.03, omega: 25.0, phase: -PI / 2.0 },
@@ -241,7 +246,7 @@ fn eq17_mach_rate_term_in_pulsating_flow() {
     let w0_rate_deg =
         (m.plunge_acc_mps2 + m.velocity_rate_mps2 * m.pitch_rad + m.velocity_mps * m.pitch_rate_radps) / DEG;
     let w1_rate_deg = cfg.semichord_m * m.pitch_acc_radps2 / DEG;
-    let expected = -cfg.lift_deficiency.a1 * (slope_rate * w0_rate_deg + sigma_rate * w1_rate_deg);
+    let expected = -PAPER_EQ15.a1 * (slope_rate * w0_rate_deg + sigma_rate * w1_rate_deg);
     assert!(expected.abs() > 1.0, "the case must exercise the term: {expected}");
     let got = difference[state::LIFT_CIRCULATORY_AUX];
     assert!((got - expected).abs() < 1e-6 * expected.abs(), "{got} vs {expected}");
@@ -285,7 +290,7 @@ fn slow_sweep_traces_static_polar_at_positive_and_negative_angles() {
     let n = 16_000;
     let mach = 0.3;
     for model in [ModelKind::Petot, ModelKind::Modified] {
-        let ck = LiftDeficiency::default();
+        let ck = PAPER_EQ15;
         let static_gain = if model == ModelKind::Petot { 1.0 } else { ck.a3 / ck.b3 };
         let mut deviations = Vec::new();
         for k in [0.001, 0.0005, 0.00025] {
@@ -398,7 +403,7 @@ fn attached_flow_frequency_response_matches_closed_form() {
                 let iw = Complex::new(0.0, omega);
                 let ck = match model {
                     ModelKind::Petot => paper_ck_first_order(mach, k),
-                    _ => paper_ck_second_order(&cfg.lift_deficiency, k),
+                    _ => paper_ck_second_order(&PAPER_EQ15, k),
                 };
                 // Pitch, θ̂ = 1 deg.
                 let theta_hat_deg = 1.0;
@@ -709,7 +714,7 @@ fn static_lift_below_stall_is_linear_lift() {
                     AirfoilKind::Table => unreachable!("analytic airfoils only"),
                 };
                 let czl = slope * alpha_deg;
-                let ck = cfg.lift_deficiency;
+                let ck = PAPER_EQ15;
                 let gain = if model == ModelKind::Petot { 1.0 } else { ck.a3 / ck.b3 };
                 assert!(
                     (loads.cl - czl).abs() < 1e-3 * czl.abs(),

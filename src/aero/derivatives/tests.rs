@@ -251,7 +251,7 @@ fn appendix_i_lift_slope_per_deg(mach: f64) -> f64 {
 #[test]
 fn steady_lift_slope_is_appendix_i() {
     for (model, gain_at_zero) in [(ModelKind::Petot, 1.0), (ModelKind::Modified, {
-        let ck = crate::aero::LiftDeficiency::default();
+        let ck = crate::aero::tests::PAPER_EQ15;
         ck.a3 / ck.b3
     })] {
         for mach in [0.2, 0.3, 0.5] {
