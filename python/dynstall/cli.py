@@ -138,8 +138,11 @@ class Progress:
         if enabled and _isatty(self.stream):
             from tqdm import tqdm
 
+            # a terminal that reports no size (a pty nobody sized: `script`, some CI runners,
+            # `docker exec -t`) gives tqdm 0 columns and -1 rows, and it draws nothing: 80 x 20 then
+            sized = _sized(self.stream)
             self._bar = tqdm(total=self.total, desc=what, unit=unit, file=self.stream, leave=False,
-                             dynamic_ncols=True)
+                             dynamic_ncols=sized, ncols=None if sized else 80, nrows=None if sized else 20)
 
     @property
     def interactive(self) -> bool:
@@ -186,6 +189,15 @@ class Progress:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _sized(stream) -> bool:
+    """Whether the terminal of `stream` reports a size (columns and lines)."""
+    try:
+        size = os.get_terminal_size(stream.fileno())
+    except (OSError, ValueError, AttributeError):
+        return False
+    return size.columns > 0 and size.lines > 0
 
 
 def _isatty(stream) -> bool:

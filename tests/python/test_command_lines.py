@@ -191,6 +191,26 @@ def test_progress_plain_lines_off_a_terminal():
     assert lines[-1].startswith("work: 4/4 steps (100 %)"), lines
 
 
+def test_progress_draws_a_bar_on_a_terminal_that_reports_no_size(monkeypatch):
+    """A pty nobody sized (`script`, `docker exec -t`, some CI runners: 0 columns, 0 lines) is
+    still a terminal: the bar is drawn (before: tqdm's dynamic size gave 0 x -1 and it drew
+    nothing at all, while the plain lines were off too)."""
+    master, slave = os.openpty()
+    assert os.get_terminal_size(slave) == (0, 0)
+    stream = io.TextIOWrapper(os.fdopen(slave, "wb", buffering=0), write_through=True)
+    monkeypatch.setattr(sys, "stderr", stream)  # tqdm sizes sys.stderr from its terminal
+    try:
+        with cli.Progress(3, "work", "steps") as p:
+            assert p.interactive
+            p.update(3)
+        os.set_blocking(master, False)
+        drawn = os.read(master, 65536).decode("utf-8", "replace")
+    finally:
+        stream.close()
+        os.close(master)
+    assert "work:" in drawn and "/3" in drawn, repr(drawn)
+
+
 def test_bench_report_records_quick(tmp_path):
     (tmp_path / "fmpy.json").write_text(json.dumps({"suite": "fmpy", "results": [
         {"suite": "fmpy", "name": "fmpy_loop", "model": "modified", "case": "deep_stall", "unit": "ns",
