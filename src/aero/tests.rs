@@ -446,13 +446,18 @@ fn attached_flow_frequency_response_matches_closed_form() {
 }
 
 /// Truth: Theodorsen's quarter-chord moment (Eq. 23, C = 1) has −π/4 on V W1; the
-/// printed σ0m gives ≈ −0.99 /rad at M = 0 (documented difference), while the printed
-/// apparent-mass coefficients s, k̃, σ̃m, sm do reduce to Theodorsen's π, π/2, −π/4, −3π/16.
+/// printed σ0m = (3π/16){−1.26 − 1.53 arctan[15(M − 0.7)]} − (π/2)(1 + 1.4M²) per rad (the
+/// moment coefficients below Eqs. 4–5, typed here) gives −0.983 /rad at M = 0 (documented
+/// difference), while the printed apparent-mass coefficients s, k̃, σ̃m, sm do reduce to
+/// Theodorsen's π, π/2, −π/4, −3π/16.
 #[test]
 fn printed_sigma0m_differs_from_theodorsen_pitch_damping() {
     let load = coefficients::LoadCoefficients::at_mach(0.0);
     let sigma0_m_per_rad = load.sigma0_m_per_deg / DEG;
-    assert!((sigma0_m_per_rad - (-0.9829)).abs() < 1e-3, "σ0m(M=0) = {sigma0_m_per_rad} /rad");
+    let brace = -1.26 - 1.53 * (15.0f64 * (0.0 - 0.7)).atan();
+    let printed = 3.0 * PI / 16.0 * brace - PI / 2.0;
+    assert!((sigma0_m_per_rad - printed).abs() < 1e-12, "σ0m(M=0) = {sigma0_m_per_rad} /rad, printed {printed}");
+    assert!((printed - (-0.9829)).abs() < 1e-4, "{printed}");
     assert!((sigma0_m_per_rad + PI / 4.0).abs() > 0.15);
     // The apparent-mass coefficients do reduce to Theodorsen's at M = 0.
     assert!((load.s_per_deg / DEG - PI).abs() < 1e-12);
