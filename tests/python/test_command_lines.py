@@ -439,10 +439,15 @@ def test_valgrind_help_builds_nothing():
     ("demo", ["--fmu", "/no/such.fmu"], ["--fmu", "/no/such.fmu"]),
     ("options-figures", ["--fmu", "/no/such.fmu", "--out", "."], ["--fmu", "/no/such.fmu"]),
     ("flutter", ["--out", BLOCKED], ["--out", "a_file"]),
+    ("flutter", ["--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
+    ("rotor", ["--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
+    ("build-ssp", ["--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
+    ("sweep", ["docs/sweeps/table3.toml", "--out", "{tmp}/sweep", "--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
 ])
 def test_wrappers_refuse_before_building(tmp_path, wrapper, args, words):
-    """scripts/demo and scripts/options-figures with --fmu build nothing (as scripts/identify);
-    an output that cannot be created is caught by the wrapper's check-only pass, before the build."""
+    """The wrappers with --fmu (demo, options-figures) or --fmu-dir (flutter, rotor, build-ssp,
+    sweep; aeroelastic too) build no FMU, as scripts/identify; an output that cannot be created is
+    caught by the wrapper's check-only pass, before the build."""
     (tmp_path / "a_file").write_text("")
     p = run(["bash", str(REPO / "scripts" / wrapper), *[a.format(tmp=tmp_path) for a in args]], timeout=60)
     line = one_error_line(p, *words)
