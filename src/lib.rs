@@ -1,11 +1,15 @@
-//! DynamicStall: an FMI 2.0 Co-Simulation FMU of dynamic-stall aerodynamics for a
-//! 2-D airfoil in pitch, plunge and pulsating flow, after Laxman & Venkatesan,
-//! "Chaotic Response of an Airfoil due to Aeroelastic Coupling and Dynamic Stall",
-//! J. Aircraft 44(4), 2007 (DOI 10.2514/1.24587).
+//! DynamicStall: FMI 2.0 and FMI 3.0 FMUs (Co-Simulation and Model Exchange) of
+//! dynamic-stall aerodynamics for a 2-D airfoil in pitch, plunge and pulsating flow, after
+//! Laxman & Venkatesan, "Chaotic Response of an Airfoil due to Aeroelastic Coupling and
+//! Dynamic Stall", J. Aircraft 44(4), 2007 (DOI 10.2514/1.24587). One `cdylib` serves the
+//! three FMUs of `modelDescription/` (DynamicStall, AirfoilSection, PrescribedMotion).
 //!
-//! Crate map — data flows one way, host → `fmi2` → model → `kinematics` → `aero` → `ode`:
-//! - [`fmi2`]: the only unsafe code: C types, the exported `fmi2*` functions
-//!   (catch_unwind, state mask, null checks), logger, FMU states. Generic over [`model::Model`].
+//! Crate map — data flows one way, host → `fmi2`/`fmi3` → model → `kinematics` → `aero` → `ode`:
+//! - [`fmi2`], [`fmi3`]: the only unsafe code: C types, the exported `fmi2*` and `fmi3*`
+//!   functions (catch_unwind, state mask, null checks), logger, FMU states. Generic over
+//!   [`model::Model`]; an FMI 3.0 instance carries `stations` models (its arrays).
+//! - [`fmi_common`]: what both FMI versions share, safe: the set rules, the value checks and
+//!   the envelope of serialized FMU states.
 //! - [`model`]: what the layer needs of a model; [`variables`]: the tables `build.rs`
 //!   generates from `modelDescription/<ID>/modelDescription.xml`, one folder per FMU.
 //! - [`models`]: one module per FMU, the adapters from the variable table to the physics,
