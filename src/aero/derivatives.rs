@@ -8,7 +8,7 @@
 //! - y: the Real outputs CL, CM, CD, lift, moment, drag, alpha_eff, mach ([`OUTPUT_NAMES`],
 //!   [`LoadsOf::outputs`]).
 //!
-//! How: the aerodynamics is written once, generic over [`Scalar`]; evaluated in
+//! How: the aerodynamics is written once, generic over [`Scalar`](super::scalar::Scalar); evaluated in
 //! [`Dual`] numbers (num-dual's `Dual64`: a value and one directional derivative) seeded
 //! with a direction (dm, dx), the same code gives ẋ and y together with their directional
 //! derivatives. One pass per direction: [`AeroConfig::directional`] is one pass,

@@ -80,7 +80,7 @@ pub fn validate_config(cfg: &AeroConfig) -> Result<(), AeroError> {
 }
 
 /// See [`AeroConfig::check_motion`]. The common case inline and without branches per
-/// field (`&`, not `&&`); [`motion_error`], out of line, names the culprit when it fails.
+/// field (`&`, not `&&`); `motion_error`, out of line, names the culprit when it fails.
 #[inline]
 pub fn check_motion(cfg: &AeroConfig, m: &Motion) -> Result<(), AeroError> {
     let finite = m.pitch_rad.is_finite()

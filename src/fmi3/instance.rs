@@ -163,7 +163,7 @@ const fn interface_bit(interface: Interface) -> u32 {
     }
 }
 
-/// The FMI 3.0 variable types (the accessor functions fmi3Get/Set<Type>).
+/// The FMI 3.0 variable types (the accessor functions `fmi3Get/Set<Type>`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fmi3Type {
     Float32,

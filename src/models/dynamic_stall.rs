@@ -411,7 +411,7 @@ impl DynamicStall {
 
     /// dx/dt of the aerodynamic states now: [`AeroInstant::derivatives`] at the current
     /// motion and states — the function the Co-Simulation step's RK4 integrates — on
-    /// [`Self::branch`]. Model Exchange's fmi2GetDerivatives.
+    /// the stall branch in use (`Self::branch`). Model Exchange's fmi2GetDerivatives.
     pub fn current_derivatives(&mut self) -> ModelResult<AeroState> {
         let m = self.motion_now();
         self.check_motion(&m)?;

@@ -918,7 +918,7 @@ fn read_model_description3(xml: &str) -> Result<(String, String, Variables), Str
     Ok((token, id, vars))
 }
 
-/// Loads an FMI 3 archive (.fmu, unzipped under target/bench/fmi3-<stem>-unzipped) or folder.
+/// Loads an FMI 3 archive (.fmu, unzipped under `target/bench/fmi3-<stem>-unzipped`) or folder.
 fn load3(path: &Path) -> Fmu3 {
     let dir = if path.is_dir() {
         path.to_path_buf()

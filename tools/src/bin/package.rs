@@ -47,9 +47,9 @@ use dynamic_stall_tools::cli;
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, DateTime, ZipWriter};
 
-/// Packages one FMU folder (modelDescription/<ID>/) and the shared library as an FMI 2.0
-/// archive: modelDescription.xml, binaries/<platform>/<ID>.so, documentation/..., resources/...
-/// (FMI 2.0 §2.3). <ID> is the CoSimulation modelIdentifier of the modelDescription.xml and
+/// Packages one FMU folder (`modelDescription/<ID>/`) and the shared library as an FMI 2.0
+/// archive: modelDescription.xml, `binaries/<platform>/<ID>.so`, documentation/..., resources/...
+/// (FMI 2.0 §2.3). `<ID>` is the CoSimulation modelIdentifier of the modelDescription.xml and
 /// must equal the folder name. Exit codes: 0 written; 2 a bad argument; 1 packaging failed.
 #[derive(Parser, Debug)]
 #[command(name = "package-fmu", version)]
@@ -57,7 +57,7 @@ struct PackageArgs {
     /// The FMU folder: modelDescription.xml, documentation/ (index.html and its files), optionally resources/
     #[arg(long, value_name = "DIR")]
     fmu_dir: PathBuf,
-    /// The shared library (an ELF .so), stored as binaries/<platform>/<ID>.so
+    /// The shared library (an ELF .so), stored as `binaries/<platform>/<ID>.so`
     #[arg(long, value_name = "LIB.so")]
     library: PathBuf,
     /// The archive to write (written as FILE.partial, then renamed)
