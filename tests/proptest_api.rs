@@ -654,7 +654,7 @@ fn run_budget() -> Option<std::time::Duration> {
 }
 
 fn random_sequences(model_id: &str) {
-    // Both models are served by the library: a model missing from its list is a failure, never a
+    // Every model is served by the library: a model missing from its list is a failure, never a
     // silent pass of the random sequences.
     let m = model(model_id).unwrap_or_else(|| panic!("{model_id} is not served by this library"));
     let config = Config { cases: cases(), failure_persistence: None, max_shrink_iters: 2000, ..Config::default() };
@@ -717,4 +717,9 @@ fn random_call_sequences_dynamic_stall() {
 #[test]
 fn random_call_sequences_airfoil_section() {
     random_sequences("AirfoilSection");
+}
+
+#[test]
+fn random_call_sequences_prescribed_motion() {
+    random_sequences("PrescribedMotion");
 }
