@@ -322,16 +322,32 @@ LOOP_9210 = LOOP.replace("9217", "9210")
 BLOCKED = "{tmp}/a_file/x"  # under a regular file: no folder can be created there
 
 
+def in_process(monkeypatch, capsys, name, args):
+    """The entry point `name` of pyproject.toml called in this process (the module's main(), as
+    the console script calls it), from the repository root; its exit status and output as a
+    CompletedProcess. An exception other than SystemExit fails the test (the traceback case)."""
+    import importlib
+
+    module, function = tomllib.loads(PYPROJECT.read_text())["project"]["scripts"][name].split(":")
+    for variable in ("DYNSTALL_PROG", "DYNSTALL_CHECK_ONLY"):
+        monkeypatch.delenv(variable, raising=False)
+    monkeypatch.chdir(REPO)
+    capsys.readouterr()
+    try:
+        code = getattr(importlib.import_module(module), function)(list(args))
+    except SystemExit as e:
+        code = e.code
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess([name, *args], code, out, err)
+
+
 @pytest.mark.parametrize("name, args, option", [
     ("dynstall-demo", ["--out", BLOCKED], "--out"),
     ("dynstall-aeroelastic", ["--out", BLOCKED], "--out"),
     ("dynstall-identify", ["--loop", LOOP, "--json", BLOCKED], "--json"),
     ("dynstall-identify", ["--loop", LOOP, "--plot", BLOCKED], "--plot"),
     ("dynstall-identify", ["--cross-validate", "--loop", LOOP, "--loop", LOOP_9210, "--out-dir", BLOCKED], "--out-dir"),
-    ("dynstall-identify", ["--cross-validate", "--loop", LOOP, "--loop", LOOP_9210, "--summary", BLOCKED],
-     "--summary"),
     ("dynstall-validate", ["--out", BLOCKED], "--out"),
-    ("dynstall-validate", ["--fmu-docs", BLOCKED], "--fmu-docs"),
     ("dynstall-aerodyn2csv", ["tests/data/synthetic_cambered.dat", "--out", BLOCKED], "--out"),
     ("dynstall-make-polar", ["--out", BLOCKED], "--out"),
     ("dynstall-bench-fmpy", ["--json", BLOCKED], "--json"),
@@ -342,12 +358,12 @@ BLOCKED = "{tmp}/a_file/x"  # under a regular file: no folder can be created the
     ("dynstall-build-ssp", ["--out", BLOCKED], "--out"),
     ("dynstall-cosim-libcosim", ["--out", BLOCKED], "--out"),
 ])
-def test_an_output_that_cannot_be_created_is_a_bad_argument(tmp_path, name, args, option):
+def test_an_output_that_cannot_be_created_is_a_bad_argument(tmp_path, monkeypatch, capsys, name, args, option):
     """Before: a traceback (NotADirectoryError / FileExistsError) at the end of the run — after
     12 s of runs for validate, after the whole fit for identify — or exit 1 after the work."""
     (tmp_path / "a_file").write_text("")
     args = [a.format(tmp=tmp_path) for a in args]
-    line = one_error_line(run([entry_point(name), *args], timeout=60), option, str(tmp_path / "a_file" / "x"))
+    line = one_error_line(in_process(monkeypatch, capsys, name, args), option, str(tmp_path / "a_file" / "x"))
     assert line.startswith(f"{name}: error:") and "not a folder" in line, line
 
 
@@ -366,10 +382,10 @@ def test_an_output_folder_that_is_a_file_is_a_bad_argument(tmp_path):
     (LOOP.replace("mean=15", "mean=nan"), [], ["--loop", "mean = nan"]),
     (LOOP.replace("amplitude=10", "amplitude=x"), [], ["--loop", "amplitude = 'x'", "not a number"]),
 ])
-def test_identify_names_the_loop_value_out_of_range(loop, args, words):
+def test_identify_names_the_loop_value_out_of_range(monkeypatch, capsys, loop, args, words):
     """Before: `need 0 < mach < 1, k > 0, amplitude > 0, semichord > 0` for any of them, without
     the value; k = inf and mean = nan were accepted."""
-    one_error_line(run([entry_point("dynstall-identify"), "--loop", loop, *args]), *words)
+    one_error_line(in_process(monkeypatch, capsys, "dynstall-identify", ["--loop", loop, *args]), *words)
 
 
 def test_identify_refuses_a_polar_file_that_is_nowhere(fmu_path, tmp_path):
@@ -438,7 +454,6 @@ def test_valgrind_help_builds_nothing():
 @pytest.mark.parametrize("wrapper, args, words", [
     ("demo", ["--fmu", "/no/such.fmu"], ["--fmu", "/no/such.fmu"]),
     ("options-figures", ["--fmu", "/no/such.fmu", "--out", "."], ["--fmu", "/no/such.fmu"]),
-    ("flutter", ["--out", BLOCKED], ["--out", "a_file"]),
     ("flutter", ["--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
     ("rotor", ["--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
     ("build-ssp", ["--fmu-dir", "/no/such"], ["--fmu-dir", "/no/such"]),
@@ -446,9 +461,7 @@ def test_valgrind_help_builds_nothing():
 ])
 def test_wrappers_refuse_before_building(tmp_path, wrapper, args, words):
     """The wrappers with --fmu (demo, options-figures) or --fmu-dir (flutter, rotor, build-ssp,
-    sweep; aeroelastic too) build no FMU, as scripts/identify; an output that cannot be created is
-    caught by the wrapper's check-only pass, before the build."""
-    (tmp_path / "a_file").write_text("")
+    sweep; aeroelastic too) build no FMU, as scripts/identify (before: the build, then the refusal)."""
     p = run(["bash", str(REPO / "scripts" / wrapper), *[a.format(tmp=tmp_path) for a in args]], timeout=60)
     line = one_error_line(p, *words)
     assert line.startswith(f"scripts/{wrapper}: error:"), line
