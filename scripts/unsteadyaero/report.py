@@ -102,6 +102,29 @@ def fmu_block(path):
     return {"command": "bench_cabi --fmi3-only --repeats 11 --sample-ms 20 (thread CPU time)", "rows": keep}
 
 
+def rounds_block(run, model, steps, repeats):
+    """The ratio of the driver's step to the FMU's station-step, one per repeat: the driver's
+    user time per step from that repeat's N and 2N runs, over the medians of the FMU run made
+    right after them (thread CPU time). None without the FMU runs."""
+    rounds = []
+    for r in range(1, repeats + 1):
+        path = run / f"fmu-m{model}-r{r}.json"
+        if not path.exists():
+            return None
+        user = {n: float((run / f"m{model}-{n}.time{r}").read_text().split()[0]) for n in (steps, 2 * steps)}
+        driver_ns = (user[2 * steps] - user[steps]) / steps * 1e9
+        fmu = {f'{row["name"]} {row["case"]}': statistics.median(row["samples"])
+               for row in json.loads(path.read_text())["results"]
+               if row["name"] in ("fmi3_station_step", "cabi_step_beside_fmi3")}
+        rounds.append({"repeat": r, "driver_ns_per_step": round(driver_ns, 1),
+                       "fmu_median_ns": {k: round(v, 1) for k, v in fmu.items()},
+                       "ratio": {k: round(driver_ns / v, 2) for k, v in fmu.items()}})
+    ratios = {k: [x["ratio"][k] for x in rounds] for k in rounds[0]["ratio"]}
+    summary = {k: {"median": round(statistics.median(v), 2), "min": min(v), "max": max(v)} for k, v in ratios.items()}
+    return {"command": "bench_cabi --fmi3-only --repeats 3 --sample-ms 20, after each repeat's driver runs",
+            "ratio_driver_step_over": summary, "repeats": rounds}
+
+
 def main():
     ap = argparse.ArgumentParser(prog=PROG + " (report.py)")
     for name in ("run", "models", "commit", "compiler", "flags", "driver", "uptime-before", "uptime-after", "json"):
@@ -132,6 +155,9 @@ def main():
             block["callgrind"] = {"steps": [a.callgrind_steps, 2 * a.callgrind_steps], **callgrind_block(run, model, a.callgrind_steps)}
             block["ir_per_step"] = block["callgrind"]["vector"]["ir_per_step"]
         block["time"] = {"steps": [a.steps, 2 * a.steps], "repeats": a.repeats, **time_block(run, model, a.steps, a.repeats)}
+        side = rounds_block(run, model, a.steps, a.repeats)
+        if side:
+            block["side_by_side"] = side
         result["models"][str(model)] = block
     fmu = fmu_block(run / "fmu.json")
     if fmu:
@@ -149,6 +175,11 @@ def main():
             print("  top functions (self Ir per step): " + "; ".join(f"{t['function']} {t['ir_per_step']:,.0f}" for t in cg["vector"]["top15_self_ir_per_step"][:6]))
         t = block["time"]
         print(f"  time per step: user {t['user_us_per_step']:.3f} us, user+sys {t['cpu_us_per_step']:.3f} us, wall {t['wall_us_per_step']:.3f} us (medians of {t['repeats']})")
+        if "side_by_side" in block:
+            print("  the driver's step / the FMU's, per repeat (median, min-max of " + str(a.repeats) + "): " + "; ".join(
+                f"{k.replace('fmi3_station_step deep_stall ', '').replace('cabi_step_beside_fmi3 deep_stall', 'FMI 2 step')} "
+                f"{v['median']:.1f}x ({v['min']:.1f}-{v['max']:.1f})"
+                for k, v in block["side_by_side"]["ratio_driver_step_over"].items()))
         span = t["medians"][str(2 * a.steps)]["user_s"] - t["medians"][str(a.steps)]["user_s"]
         if span < 0.2:
             print(f"  warning: the timed difference is {span:.2f} s, against /usr/bin/time's 0.01 s resolution: use more --steps")
