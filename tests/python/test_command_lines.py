@@ -481,3 +481,66 @@ def test_check_output_accepts_what_can_be_created(tmp_path):
     with pytest.raises(SystemExit) as e:
         p.check_output("--json", tmp_path)  # a folder where a file goes
     assert e.value.code == 2
+
+
+class _Anything:
+    """A stand-in for any result of a run (a number, a column, a record): every operation gives
+    another one, so the study's formatting runs without integrating anything."""
+
+    def __getattr__(self, name):
+        return _Anything()
+
+    def __call__(self, *a, **k):
+        return _Anything()
+
+    def __getitem__(self, k):
+        return _Anything()
+
+    def __iter__(self):
+        return iter([_Anything(), _Anything()])
+
+    def __format__(self, spec):
+        return "0"
+
+    def __float__(self):
+        return 0.0
+
+    __truediv__ = __rtruediv__ = __sub__ = __rsub__ = __mul__ = __rmul__ = __add__ = __radd__ = __call__
+    __ge__ = __gt__ = __le__ = __lt__ = __abs__ = __neg__ = __call__
+
+
+@pytest.mark.parametrize("command", ["coupling", "steps", "route", "lyapunov", "jacobian"])
+def test_aeroelastic_study_progress_counts_every_run(monkeypatch, capsys, command):
+    """dynstall-aeroelastic-study runs for minutes: its bar's total is the number of runs the
+    measurement makes (monolithic integrations, co-simulations, Benettin estimates, the Model
+    Exchange run), and it reaches it: each run is counted once. The runs are stubbed (counted)."""
+    from dynstall.cosim import analysis, model_exchange, study
+
+    made = []
+    for module, name in ((ae, "monolithic"), (ae, "run"), (ae, "benettin"), (model_exchange, "run")):
+        monkeypatch.setattr(module, name, lambda *a, _n=f"{module.__name__}.{name}", **k: made.append(_n) or _Anything())
+    for name in ("harmonic_fit", "detect_period", "two_trajectory_lyapunov"):
+        monkeypatch.setattr(analysis, name, lambda *a, **k: _Anything())
+    monkeypatch.setattr(study, "first_harmonic", lambda *a, **k: (_Anything(), _Anything()))
+    monkeypatch.setattr(ae, "as_columns", lambda r: _Anything())
+    counted = []
+
+    class Bar:
+        def __init__(self, total, what, unit, **k):
+            counted.append([total, 0])
+
+        def update(self, n=1):
+            counted[-1][1] += n
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+    monkeypatch.setattr(cli, "Progress", Bar)
+    for f in ("DynamicStall.fmu", "AirfoilSection.fmu"):  # main() checks that they exist
+        assert (REPO / "target" / "fmu" / f).is_file(), f"target/fmu/{f} missing: scripts/build-fmu first"
+    assert study.main([command]) == 0, capsys.readouterr().err
+    assert counted == [[len(made), len(made)]], (counted, made)
+    assert len(made) > 0

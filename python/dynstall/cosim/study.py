@@ -13,7 +13,8 @@
              paper's two-trajectory slope against its fit window (co-simulation)
 
 Run: .venv/bin/dynstall-aeroelastic-study SUBCOMMAND (after scripts/setup-venv; needs the FMUs and
-target/release/aeroelastic-monolithic, which scripts/aeroelastic builds)
+target/release/aeroelastic-monolithic, which scripts/aeroelastic builds). Each takes minutes: a
+progress bar counts its runs (monolithic integrations, co-simulations, Benettin estimates).
 """
 
 from __future__ import annotations
@@ -37,21 +38,24 @@ def first_harmonic(c, transient):
     return ah, ap
 
 
-def coupling(duration=20.0, transient=10.0):
+def coupling(bar, duration=20.0, transient=10.0):
     print(f"3.63 Hz (and 7.26 Hz) amplitudes over t in [{transient}, {duration}] s, step {ae.STEP_S} s\n")
     for model in ("modified", "quasi_steady"):
         for cg in (0.0, 0.03):
             ref = ae.monolithic(model=model, cg_offset=cg, duration=duration, step=ae.STEP_S / 8,
                                 extra_args=["--every", "8"])
+            bar.update()
             rh, rp = first_harmonic(ref, transient)
             rows = [("monolithic, step/8 (reference)", rh, rp, None)]
             m = ae.monolithic(model=model, cg_offset=cg, duration=duration)
+            bar.update()
             rows.append(("monolithic, step", *first_harmonic(m, transient), None))
             for coupling_, step in (("implicit", ae.STEP_S), ("explicit", ae.STEP_S),
                                     ("implicit", ae.STEP_S / 2), ("explicit", ae.STEP_S / 2)):
                 t0 = time.time()
                 r = ae.run(duration, model=model, cg_offset=cg, coupling=coupling_, step=step)
                 el = time.time() - t0
+                bar.update()
                 label = f"{coupling_} co-simulation" + (", step/2" if step < ae.STEP_S else "")
                 rows.append((label, *first_harmonic(ae.as_columns(r), transient),
                              (r.iterations.mean(), r.iterations.max(), r.unconverged_steps, el)))
@@ -65,7 +69,7 @@ def coupling(duration=20.0, transient=10.0):
             print()
 
 
-def steps(duration=200.0):
+def steps(bar, duration=200.0):
     print(f"monolithic RK4, modified model, {duration:g} s; statistics over t >= 20 s\n")
     for cg in (0.06, 0.07, 0.08):
         for label, step, plain in (("0.00314 plain (paper)", ae.STEP_S, True),
@@ -75,6 +79,7 @@ def steps(duration=200.0):
                                    ("0.00157 substepped", ae.STEP_S / 2, False),
                                    ("0.000785 substepped", ae.STEP_S / 4, False)):
             m = ae.monolithic(cg_offset=cg, duration=duration, step=step, plain_rk4=plain)
+            bar.update()
             s = m["summary"]
             w = m["t"] >= 20.0
             if s["diverged_at_s"] is not None:
@@ -86,32 +91,36 @@ def steps(duration=200.0):
                   f"{np.max(np.abs(m['phi'][w])):.3f} rad")
         b1 = ae.benettin(cg_offset=cg, step=ae.STEP_S)
         b2 = ae.benettin(cg_offset=cg, step=ae.STEP_S / 2, renorm_steps=20)
+        bar.update(2)
         print(f"  {100 * cg:g} %  Benettin (substepped): {b1['lyapunov_per_s']:.3f} /s at 0.00314 s, "
               f"{b2['lyapunov_per_s']:.3f} /s at 0.00157 s\n")
 
 
-def route():
+def route(bar):
     print("modified model, monolithic RK4 at 0.00314 s (substepped): 120 s, analysed after 60 s\n")
     for cg in (0.0, 0.03, 0.035, 0.037, 0.038, 0.04, 0.041, 0.042, 0.044, 0.046, 0.048, 0.05, 0.055, 0.06):
         m = ae.monolithic(cg_offset=cg, duration=120.0)
         w = m["t"] >= 60.0
         n, mm = an.detect_period(m["t"][w], [m["h"][w], m["phi"][w]], [m["hd"][w], m["phid"][w]], T)
         b = ae.benettin(cg_offset=cg)
+        bar.update(2)
         print(f"  {100 * cg:5.1f} %: period {str(n):>4} (mismatch after one period {mm[1]:.2e}), "
               f"Benettin {b['lyapunov_per_s']:+.3f} /s")
 
 
-def lyapunov():
+def lyapunov(bar):
     print("5 %, Benettin (monolithic), renormalized every 0.0314 s, d0 = 1e-7, transient 50 s:")
     for step in (ae.STEP_S, ae.STEP_S / 2, ae.STEP_S / 4, ae.STEP_S / 8):
         for averaging in (200.0, 1000.0):
             b = ae.benettin(cg_offset=0.05, step=step, averaging=averaging, renorm_steps=round(0.0314 / step))
+            bar.update()
             blocks = b["block_exponents_per_s"]
             print(f"  step {step:.6f} s, {averaging:g} s: {b['lyapunov_per_s']:.3f} /s "
                   f"(5 blocks: {min(blocks):.2f}..{max(blocks):.2f})")
     print("\n5 %, the paper's two trajectories (implicit co-simulation, phi(0) = 0 and 0.01), 30 s:")
     a = ae.run(30.0, cg_offset=0.05)
     b = ae.run(30.0, cg_offset=0.05, twist_start=0.01)
+    bar.update(2)
     for var, name in (("section.twist", "pitch"), ("section.plunge", "heave")):
         est = an.two_trajectory_lyapunov(a.time, a[var], b[var], 0.01, T)
         print(f"  {name}: automatic window {est['fit_window_s'][0]:.2f}..{est['fit_window_s'][1]:.2f} s: "
@@ -121,13 +130,14 @@ def lyapunov():
             print(f"     window {window[0]:.2f}..{window[1]:.2f} s: {e['slope_per_s']:.3f} /s")
 
 
-def jacobian(duration=20.0, transient=10.0):
+def jacobian(bar, duration=20.0, transient=10.0):
     from . import model_exchange as me
 
     print(f"modified model, step {ae.STEP_S} s, {duration:g} s; amplitudes over t in [{transient}, {duration}] s\n")
     for cg in (0.0, 0.03):
         ref = ae.monolithic(cg_offset=cg, duration=duration, step=ae.STEP_S / 8, extra_args=["--every", "8"])
         same = ae.monolithic(cg_offset=cg, duration=duration)
+        bar.update(2)
         rh, rp = first_harmonic(ref, transient)
         sh, sp = first_harmonic(same, transient)
         print(f"{100 * cg:g} %: reference (monolithic, step/8) h1 {rh[0]:.6f} m  phi1 {rp[0]:.6f} rad  "
@@ -137,6 +147,7 @@ def jacobian(duration=20.0, transient=10.0):
             t0 = time.time()
             r = ae.run(duration, cg_offset=cg, jacobian=jac)
             el = time.time() - t0
+            bar.update()
             ah, ap = first_harmonic(ae.as_columns(r), transient)
             rows.append((f"implicit --jacobian {jac}", ah, ap,
                          f"  iterations/step {r.iterations.mean():.3f} (max {r.iterations.max()}, unconverged "
@@ -144,6 +155,7 @@ def jacobian(duration=20.0, transient=10.0):
         t0 = time.time()
         m = me.run(duration, cg_offset=cg)
         el = time.time() - t0
+        bar.update()
         ah, ap = first_harmonic(m["columns"], transient)
         rows.append(("model-exchange (solve_ivp)", ah, ap, f"  {m['evaluations']} evaluations, {m['events']} "
                                                             f"events, {el:.1f} s wall"))
@@ -159,11 +171,13 @@ def main(argv=None) -> int:
     2 a bad argument."""
     import subprocess
 
-    from ..cli import ArgumentParser, fail
+    from ..cli import ArgumentParser, Progress, fail
     from ..paths import FMU_DIR
 
     commands = {"coupling": coupling, "steps": steps, "route": route, "lyapunov": lyapunov,
                 "jacobian": jacobian}
+    # the runs of each measurement (monolithic integrations, co-simulations, Benettin estimates)
+    runs = {"coupling": 2 * 2 * 6, "steps": 3 * 8, "route": 14 * 2, "lyapunov": 4 * 2 + 2, "jacobian": 2 * 6}
     p = ArgumentParser(prog="dynstall-aeroelastic-study", description=__doc__)
     p.add_argument("command", choices=list(commands), help="the measurement to run")
     args = p.parse_args(argv)
@@ -172,7 +186,8 @@ def main(argv=None) -> int:
     if missing:
         return fail(p.prog, f"{' and '.join(missing)} not found (scripts/aeroelastic builds the FMUs)")
     try:
-        commands[args.command]()
+        with Progress(runs[args.command], args.command, "runs") as bar:
+            commands[args.command](bar)
     except subprocess.CalledProcessError as e:  # the monolithic integrator (or its build) refused
         why = (e.stderr or "").strip().splitlines()
         return fail(p.prog, f"{args.command}: {' '.join(map(str, e.cmd[:1]))} failed (exit {e.returncode})"
