@@ -76,8 +76,8 @@ def build_parser() -> ArgumentParser:
                    help="inputs within a step: slopes/means (linear) or held")
     p.add_argument("--perturbation", type=float, default=0.01,
                    help="ϕ(0) of the second trajectory, rad (the paper's δ); 0: none")
-    p.add_argument("--plunge-damping", type=float, default=0.0, help="viscous plunge damping, N.s/m")
-    p.add_argument("--twist-damping", type=float, default=0.0, help="viscous twist damping, N.m.s/rad")
+    p.add_argument("--plunge-damping", type=float, default=0.0, help="viscous plunge damping, N.s/m (as the AirfoilSection FMU: negative values give a growing response)")
+    p.add_argument("--twist-damping", type=float, default=0.0, help="viscous twist damping, N.m.s/rad (negative values give a growing response)")
     p.add_argument("--benettin", action=argparse.BooleanOptionalAction, default=True,
                    help="also the Benettin estimate of the largest exponent (monolithic)")
     p.add_argument("--benettin-transient", type=float, default=50.0, help="Benettin: transient discarded, s (>= 0)")
