@@ -157,11 +157,12 @@ def test_archive_holds_exactly_the_spec_files(fmu_path):
             "the archive's modelDescription.xml is not the repository's")
         assert z.read("documentation/index.html") == (
             REPO / "modelDescription" / "DynamicStall" / "documentation" / "index.html").read_bytes()
-        library = REPO / "target" / "release" / "libdynamic_stall.so"
-        if library.exists():
-            assert z.read("binaries/linux64/DynamicStall.so") == library.read_bytes(), (
-                "the archive's library is not target/release/libdynamic_stall.so: rebuild "
-                "with scripts/build-fmu")
+        # The library scripts/build-fmu packaged (the profile-guided build, or the plain one),
+        # as it records in target/fmu/BUILD: the archive holds it, not an older build.
+        build = dict(line.split("=", 1) for line in (fmu_path.parent / "BUILD").read_text().splitlines())
+        library = REPO / build["library"]
+        assert z.read("binaries/linux64/DynamicStall.so") == library.read_bytes(), (
+            f"the archive's library is not {build['library']} ({build['build']}): rebuild with scripts/build-fmu")
 
 
 def test_library_exports_the_whole_fmi2_and_fmi3_api_and_only_it(unzip_dir):
