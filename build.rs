@@ -826,6 +826,16 @@ fn main() {
     let mut models = String::new();
     let mut entries = Vec::new();
     println!("cargo:rerun-if-changed=modelDescription");
+    // scripts/build-fmu names the library it packages (`libdynamic_stall-<hash>.so`, the name
+    // the FMUs' small front libraries depend on; docs/performance.md, "Two builds in one FMU").
+    println!("cargo:rerun-if-env-changed=DYNAMIC_STALL_SONAME");
+    if let Ok(soname) = std::env::var("DYNAMIC_STALL_SONAME") {
+        if soname.is_empty() || !soname.chars().all(|c| c.is_ascii_alphanumeric() || "._-".contains(c)) {
+            eprintln!("build.rs: DYNAMIC_STALL_SONAME = {soname:?}: not a library file name");
+            std::process::exit(1);
+        }
+        println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,{soname}");
+    }
     for (id, file) in fmu_folders() {
         println!("cargo:rerun-if-changed={}", file.display());
         let module = snake(&id);

@@ -141,11 +141,29 @@ def test_fmutool_check_reports_no_problem(fmu_path, tmp_path):
 # ------------------------------------------------------------- archive
 
 
+def packaged_build(fmu_path):
+    """target/fmu/BUILD, as scripts/build-fmu wrote it: the libraries it packaged and how."""
+    return dict(line.split("=", 1) for line in (fmu_path.parent / "BUILD").read_text().splitlines())
+
+
+def packaged_libraries(fmu_path, platform):
+    """{archive path: the file scripts/build-fmu packaged there}: the front library
+    binaries/<platform>/DynamicStall.so, the library it depends on beside it, and the x86-64-v3
+    build of that library under glibc-hwcaps/x86-64-v3/ (docs/contract.md, the artifacts)."""
+    build = packaged_build(fmu_path)
+    core = pathlib.Path(build["library"]).name
+    files = {f"binaries/{platform}/DynamicStall.so": REPO / build["front"],
+             f"binaries/{platform}/{core}": REPO / build["library"]}
+    if "library_v3" in build:
+        files[f"binaries/{platform}/glibc-hwcaps/x86-64-v3/{core}"] = REPO / build["library_v3"]
+    return files
+
+
 def test_archive_holds_exactly_the_spec_files(fmu_path):
     names = archive_names(fmu_path)
     assert len(names) == len(set(names)), f"duplicate entries: {names}"
-    required = {"modelDescription.xml", "binaries/linux64/DynamicStall.so",
-                "documentation/index.html"}
+    libraries = packaged_libraries(fmu_path, "linux64")
+    required = {"modelDescription.xml", "documentation/index.html"} | set(libraries)
     assert required <= set(names), f"missing: {required - set(names)}"
     others = set(names) - required
     stray = [n for n in others if not (n.startswith("documentation/") or n.startswith("resources/"))]
@@ -157,18 +175,34 @@ def test_archive_holds_exactly_the_spec_files(fmu_path):
             "the archive's modelDescription.xml is not the repository's")
         assert z.read("documentation/index.html") == (
             REPO / "modelDescription" / "DynamicStall" / "documentation" / "index.html").read_bytes()
-        # The library scripts/build-fmu packaged (the profile-guided build, or the plain one),
-        # as it records in target/fmu/BUILD: the archive holds it, not an older build.
-        build = dict(line.split("=", 1) for line in (fmu_path.parent / "BUILD").read_text().splitlines())
-        library = REPO / build["library"]
-        assert z.read("binaries/linux64/DynamicStall.so") == library.read_bytes(), (
-            f"the archive's library is not {build['library']} ({build['build']}): rebuild with scripts/build-fmu")
+        # The libraries scripts/build-fmu packaged (profile-guided builds, or plain ones), as it
+        # records in target/fmu/BUILD: the archive holds them, not older builds.
+        for name, library in libraries.items():
+            assert z.read(name) == library.read_bytes(), (
+                f"the archive's {name} is not {library} ({packaged_build(fmu_path)}): rebuild with scripts/build-fmu")
 
 
-def test_library_exports_the_whole_fmi2_and_fmi3_api_and_only_it(unzip_dir):
+def test_front_library_loads_the_packaged_build(unzip_dir, fmu_path):
+    """The FMU's DynamicStall.so holds no code: it depends on the library beside it by name,
+    found through the run path $ORIGIN (and, on an x86-64-v3 CPU, in glibc-hwcaps/x86-64-v3/)."""
+    readelf = shutil.which("readelf")
+    assert readelf is not None, "readelf (binutils) not installed: apt-get install binutils"
+    dynamic = subprocess.run([readelf, "-d", str(unzip_dir / "binaries" / "linux64" / "DynamicStall.so")],
+                             capture_output=True, text=True, check=True).stdout
+    core = pathlib.Path(packaged_build(fmu_path)["library"]).name
+    assert f"Shared library: [{core}]" in dynamic, dynamic
+    assert "Library runpath: [$ORIGIN]" in dynamic, dynamic
+
+
+@pytest.mark.parametrize("which", ["library", "library_v3"])
+def test_library_exports_the_whole_fmi2_and_fmi3_api_and_only_it(fmu_path, which):
     """The one library serves the FMI 2.0 and the FMI 3.0 archives (docs/contract.md, the
-    artifacts): it exports every function of both standards' headers and nothing else."""
-    library = unzip_dir / "binaries" / "linux64" / "DynamicStall.so"
+    artifacts): each of its builds exports every function of both standards' headers and
+    nothing else."""
+    build = packaged_build(fmu_path)
+    if which not in build:
+        pytest.skip(f"no {which} packaged (scripts/build-fmu: this CPU lacks x86-64-v3)")
+    library = REPO / build[which]
     nm = shutil.which("nm")
     # binutils (nm) comes with the linker the Rust toolchain needs to build the library at all:
     # missing is a broken machine, a failure rather than a skip that would hide the export check

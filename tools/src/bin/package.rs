@@ -69,6 +69,26 @@ struct PackageArgs {
     /// Write the FMI 3.0 archive (its modelDescription.xml generated from the folder's FMI 2.0 one)
     #[arg(long)]
     fmi3: bool,
+    /// A shared library the library depends on, stored beside it as `binaries/<platform>/PATH`
+    /// (PATH relative, default the file's name; e.g. glibc-hwcaps/x86-64-v3/libX.so); repeatable
+    #[arg(long, value_name = "LIB.so[=PATH]", value_parser = dependency)]
+    dependency: Vec<(PathBuf, String)>,
+}
+
+/// `LIB.so` or `LIB.so=PATH`: the file and where it goes under `binaries/<platform>/`.
+fn dependency(s: &str) -> Result<(PathBuf, String), String> {
+    let (file, path) = match s.split_once('=') {
+        Some((file, path)) => (file, path.to_string()),
+        None => (s, Path::new(s).file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string()),
+    };
+    let relative_plain = !path.is_empty()
+        && !path.starts_with('/')
+        && !path.contains('\\')
+        && path.split('/').all(|part| !part.is_empty() && part != "." && part != "..");
+    if file.is_empty() || !relative_plain {
+        return Err(format!("{s:?}: not LIB.so or LIB.so=PATH with PATH a relative path inside binaries/<platform>/"));
+    }
+    Ok((PathBuf::from(file), path))
 }
 
 impl PackageArgs {
@@ -396,6 +416,18 @@ fn plan(args: &PackageArgs) -> Result<Vec<Entry>, PackageError> {
             unix_mode: 0o755,
         },
     ];
+    for (file, path) in &args.dependency {
+        require_file("dependency library", file)?;
+        check_library(file)?;
+        let archive_path = format!("binaries/{}/{path}", args.platform());
+        if entries.iter().any(|e| e.archive_path == archive_path) {
+            return Err(PackageError::Invalid {
+                path: file.clone(),
+                reason: format!("{archive_path} is in the archive already"),
+            });
+        }
+        entries.push(Entry { source: file.clone(), bytes: None, archive_path, unix_mode: 0o755 });
+    }
     for folder in [DOCUMENTATION, RESOURCES] {
         let path = dir.join(folder);
         match fs::metadata(&path) {
@@ -631,6 +663,47 @@ mod tests {
             assert_eq!(stored, fs::read(source).unwrap(), "{name}");
         }
         assert!(!tmp.path().join("fmu/Demo_1.fmu.partial").exists());
+    }
+
+    /// Truth: FMI 2.0 §2.3 / FMI 3.0 §2.5.1 — binaries/<platform>/ may hold further files the
+    /// library needs: each --dependency is stored there under its PATH, after the library;
+    /// a PATH that leaves the folder, or a second file at one archive path, is refused.
+    #[test]
+    fn dependencies_go_beside_the_library() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = fmu_folder(tmp.path(), "Demo_1", "Demo_1");
+        let library = fake_library(tmp.path());
+        let out = tmp.path().join("Demo_1.fmu");
+        let lib = library.to_str().unwrap();
+        let with = |deps: &[String]| {
+            let mut argv: Vec<String> = ["package-fmu", "--fmu-dir", dir.to_str().unwrap(), "--library", lib]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            argv.extend(["--out".into(), out.to_str().unwrap().into()]);
+            for d in deps {
+                argv.extend(["--dependency".into(), d.clone()]);
+            }
+            PackageArgs::try_parse_from(argv)
+        };
+        let a = with(&[lib.to_string(), format!("{lib}=glibc-hwcaps/x86-64-v3/libfake.so")]).unwrap();
+        write_archive(&plan(&a).unwrap(), &out).unwrap();
+        let names = archive_names(&out);
+        assert_eq!(
+            &names[..4],
+            [
+                "modelDescription.xml",
+                "binaries/linux64/Demo_1.so",
+                "binaries/linux64/libfake.so",
+                "binaries/linux64/glibc-hwcaps/x86-64-v3/libfake.so"
+            ]
+        );
+        for bad in [format!("{lib}=../x.so"), format!("{lib}=/abs.so"), format!("{lib}=a//b.so"), format!("{lib}=")] {
+            assert!(with(&[bad.clone()]).is_err(), "{bad} was accepted");
+        }
+        let twice = with(&[lib.to_string(), lib.to_string()]).unwrap();
+        let e = plan(&twice).err().expect("a second libfake.so was accepted").to_string();
+        assert!(e.contains("binaries/linux64/libfake.so is in the archive already"), "{e}");
     }
 
     /// Truth: the same inputs written twice (and from a copy of the folder, whose files
