@@ -10,6 +10,7 @@
 pub mod airfoil;
 pub mod coefficients;
 pub mod derivatives;
+pub mod exp_glibc;
 pub mod mach_cache;
 pub mod onera;
 pub mod quasi_steady;

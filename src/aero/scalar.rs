@@ -69,6 +69,10 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn exp(self) -> Self {
+        // The same bits either way (`super::exp_glibc`); inlined where FMA is an instruction.
+        #[cfg(target_feature = "fma")]
+        return super::exp_glibc::exp(self);
+        #[cfg(not(target_feature = "fma"))]
         f64::exp(self)
     }
     #[inline(always)]
