@@ -654,7 +654,7 @@ impl DynamicStall {
 
     /// The number of substeps of a step of `h`: bounded by `max_step` and by RK4's
     /// stability on the fastest eigenvalue at the step's start, middle and end.
-    fn plan_substeps(params: &SlaveParameters, h: f64, stages: &[AeroInstant<'_>; 3]) -> ModelResult<usize> {
+    fn plan_substeps(params: &SlaveParameters, h: f64, stages: [&AeroInstant<'_>; 3]) -> ModelResult<usize> {
         if h <= params.max_step_s && Self::one_substep_is_stable(h, stages) {
             // What `substeps` gives then: dt = max_step >= h, n = 1.
             return Ok(1);
@@ -673,7 +673,7 @@ impl DynamicStall {
     /// in `plan_substeps` can exceed its bound), so that `substeps` then gives dt >= h
     /// exactly as computed. false says nothing: `plan_substeps` computes the rate.
     #[inline]
-    fn one_substep_is_stable(h: f64, stages: &[AeroInstant<'_>; 3]) -> bool {
+    fn one_substep_is_stable(h: f64, stages: [&AeroInstant<'_>; 3]) -> bool {
         let (Some(b0), Some(b1), Some(b2)) = (
             stages[0].fastest_rate_squared_bound_per_s2(),
             stages[1].fastest_rate_squared_bound_per_s2(),
@@ -692,7 +692,7 @@ impl DynamicStall {
         cache: &mut MachCache,
         sm: &StepMotion,
         x: &AeroState,
-        stages: &[AeroInstant<'c>; 3],
+        stages: [&AeroInstant<'c>; 3],
         n: usize,
         h: f64,
     ) -> AeroState {
@@ -1421,9 +1421,14 @@ impl Model for DynamicStall {
         let [m0, mm, m1] = self.check_step_motion(&sm, h)?;
         let config = &self.config;
         let cache = &mut self.mach_cache;
-        let stages = [config.at_motion_cached(&m0, cache), config.at_motion_cached(&mm, cache), config.at_motion_cached(&m1, cache)];
-        let n = Self::plan_substeps(&self.params, h, &stages)?;
-        let x = Self::integrate(config, cache, &sm, &self.states, &stages, n, h);
+        // Three bindings, not an array: each instant is built where it stays (an array of
+        // them was built and then moved, ≈ 150 instructions per step).
+        let i0 = config.at_motion_cached(&m0, cache);
+        let im = config.at_motion_cached(&mm, cache);
+        let i1 = config.at_motion_cached(&m1, cache);
+        let stages = [&i0, &im, &i1];
+        let n = Self::plan_substeps(&self.params, h, stages)?;
+        let x = Self::integrate(config, cache, &sm, &self.states, stages, n, h);
         Self::check_states(&x, t)?;
         // Written into the record in place, checked there; the record counts only once
         // `staged_ready` is set.
@@ -1806,7 +1811,7 @@ mod tests {
             for h in [1e-5, 0.00314, 0.005, limit * (1.0 - 1e-3), limit * (1.0 - 1e-7), limit, limit * (1.0 + 1e-9), 2.5 * limit] {
                 for max_step_s in [0.00314, h, h * (1.0 - 1e-15), 1.0] {
                     let params = SlaveParameters { max_step_s, ..Default::default() };
-                    let planned = DynamicStall::plan_substeps(&params, h, &stages).unwrap();
+                    let planned = DynamicStall::plan_substeps(&params, h, [&stages[0], &stages[1], &stages[2]]).unwrap();
                     assert_eq!(planned, DynamicStall::substeps(&params, h, rate).unwrap(), "h = {h}, max_step = {max_step_s}");
                     checked += 1;
                 }
