@@ -323,10 +323,13 @@ def _main(args, tmp) -> int:
         return 0
     data = json.loads(REFERENCE.read_text())
     reference = data["cases"]
-    bad = [c for c in reference if now.get(c) != reference[c]]
+    # As the test compares: the reference's series, by hash (variables added since have no
+    # reference to meet).
+    bad = [c for c in reference
+           if any(now.get(c, {}).get(name, {}).get("sha256") != ref["sha256"] for name, ref in reference[c].items())]
     states = compute_states(tmp, {k: v["state"] for k, v in data["states"].items()})
     bad += [f"{k} (state)" for k in data["states"]
-            if states[k]["resumed"] != data["states"][k]["resumed"]
+            if any(states[k]["resumed"].get(n) != ref for n, ref in data["states"][k]["resumed"].items())
             or states[k]["state"] != _in_version_2(data["states"][k]["state"], k.split("/")[0])]
     print("bit-identical" if not bad else "changed: " + ", ".join(bad))
     return 1 if bad else 0
