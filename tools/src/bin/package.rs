@@ -699,10 +699,13 @@ mod tests {
             ]
         );
         for bad in [format!("{lib}=../x.so"), format!("{lib}=/abs.so"), format!("{lib}=a//b.so"), format!("{lib}=")] {
-            assert!(with(&[bad.clone()]).is_err(), "{bad} was accepted");
+            assert!(with(std::slice::from_ref(&bad)).is_err(), "{bad} was accepted");
         }
         let twice = with(&[lib.to_string(), lib.to_string()]).unwrap();
-        let e = plan(&twice).err().expect("a second libfake.so was accepted").to_string();
+        let e = match plan(&twice) {
+            Ok(_) => panic!("a second libfake.so was accepted"),
+            Err(e) => e.to_string(),
+        };
         assert!(e.contains("binaries/linux64/libfake.so is in the archive already"), "{e}");
     }
 
