@@ -106,10 +106,11 @@ pub struct DynamicStall {
     previous_rates: PreviousRates,
     /// Past samples of pitch, plunge, velocity for `rates=differentiate`.
     history: [History; 3],
-    states: AeroState,
-    current: CurrentMotion,
-    loads: Option<Loads>,
-    substeps_last_step: i32,
+    /// The states, the motion and loads the outputs are of, and the substeps of the last step.
+    out: Box<StepOut>,
+    /// Where `stage_step` writes the same for the step it stages; `commit_staged` swaps the two
+    /// boxes (a blade's commit then moves a pointer per station, not the ≈ 230 bytes).
+    next: Box<StepOut>,
     warned_outside_data: bool,
     /// Memo of the Mach-only terms (not state: never changes a result).
     mach_cache: MachCache,
@@ -134,17 +135,29 @@ pub struct DynamicStall {
     staged_ready: bool,
 }
 
-/// A checked step, not yet the instance's: what [`DynamicStall::commit`] makes it, and the
-/// messages it logs then (`Model::stage_step`).
+/// A checked step, not yet the instance's (with its results in `DynamicStall::next`): what
+/// [`DynamicStall::commit`] makes it, and the messages it logs then (`Model::stage_step`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct StagedStep {
     t: f64,
     h: f64,
     sm: StepMotion,
-    x: AeroState,
-    loads: Loads,
-    n: usize,
-    end: Motion,
+}
+
+/// What a step leaves for the outputs and the next step: the states, the motion at the step's
+/// end (or the inputs as set since), the loads at it (None until asked for), the substeps taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct StepOut {
+    states: AeroState,
+    current: CurrentMotion,
+    loads: Option<Loads>,
+    substeps_last_step: i32,
+}
+
+impl StepOut {
+    fn new() -> Self {
+        Self { states: AeroState::zeros(), current: CurrentMotion::FromInputs, loads: None, substeps_last_step: 0 }
+    }
 }
 
 /// What `reverse_flow` chooses.
@@ -381,10 +394,8 @@ impl DynamicStall {
             host_derivatives: HostDerivatives::default(),
             previous_rates: PreviousRates::default(),
             history: [History::default(); 3],
-            states: AeroState::zeros(),
-            current: CurrentMotion::FromInputs,
-            loads: None,
-            substeps_last_step: 0,
+            out: Box::new(StepOut::new()),
+            next: Box::new(StepOut::new()),
             warned_outside_data: false,
             mach_cache: MachCache::new(),
             time_now: 0.0,
@@ -422,10 +433,10 @@ impl DynamicStall {
         self.check_motion(&m)?;
         let branch = self.branch();
         if self.low_speed.applies(m.velocity_mps) {
-            return Ok(self.low_speed.model.derivatives(&self.config, &m, &self.states, &mut self.mach_cache, branch));
+            return Ok(self.low_speed.model.derivatives(&self.config, &m, &self.out.states, &mut self.mach_cache, branch));
         }
         let cache = &mut self.mach_cache;
-        Ok(self.config.at_motion_cached_in(&m, cache, branch).derivatives(&self.states))
+        Ok(self.config.at_motion_cached_in(&m, cache, branch).derivatives(&self.out.states))
     }
 
     /// The event indicator now: |α_eff| − θd(M) in degrees ([`AeroConfig::stall_margin_deg`]).
@@ -457,7 +468,7 @@ impl DynamicStall {
     }
 
     pub fn states(&self) -> &AeroState {
-        &self.states
+        &self.out.states
     }
 
     /// The motion polynomials of a step that starts now at `t`.
@@ -525,7 +536,7 @@ impl DynamicStall {
             // The inputs are the motion at the current time (rates = inputs).
             return self.inputs;
         }
-        match self.current {
+        match self.out.current {
             CurrentMotion::EndOfStep(m) => m,
             CurrentMotion::FromInputs => self.step_motion(self.now()).at(0.0),
         }
@@ -540,11 +551,11 @@ impl DynamicStall {
     /// lent, not copied (the getters read one field per value).
     #[inline]
     fn with_loads<T>(&mut self, f: impl FnOnce(&Loads) -> T) -> ModelResult<T> {
-        let l = match &self.loads {
+        let l = match &self.out.loads {
             Some(l) => l,
             None => {
                 let l = self.compute_loads()?;
-                self.loads.insert(l)
+                self.out.loads.insert(l)
             }
         };
         Ok(f(l))
@@ -557,9 +568,9 @@ impl DynamicStall {
         let branch = self.branch();
         let cache = &mut self.mach_cache;
         let mut l = if self.low_speed.applies(m.velocity_mps) {
-            self.low_speed.model.loads(&self.config, &m, &self.states, cache)
+            self.low_speed.model.loads(&self.config, &m, &self.out.states, cache)
         } else {
-            self.config.at_motion_cached_in(&m, cache, branch).loads_cached(&self.states, cache)
+            self.config.at_motion_cached_in(&m, cache, branch).loads_cached(&self.out.states, cache)
         };
         if self.model_exchange {
             // A discrete state of Model Exchange: changes at events only.
@@ -569,8 +580,8 @@ impl DynamicStall {
     }
 
     fn inputs_changed(&mut self) {
-        self.current = CurrentMotion::FromInputs;
-        self.loads = None;
+        self.out.current = CurrentMotion::FromInputs;
+        self.out.loads = None;
     }
 }
 
@@ -749,8 +760,8 @@ impl DynamicStall {
         if !std::mem::replace(&mut self.staged_ready, false) {
             return None;
         }
-        let StagedStep { t, h, ref sm, ref x, ref loads, n, ref end } = self.staged;
-        self.states = *x;
+        let StagedStep { t, h, ref sm } = self.staged;
+        std::mem::swap(&mut self.out, &mut self.next);
         if self.rates == RatesMode::Differentiate {
             let values = [sm.pitch.value, sm.plunge.value, sm.velocity.value];
             for (hist, v) in self.history.iter_mut().zip(values) {
@@ -763,11 +774,12 @@ impl DynamicStall {
         let (value, order) = self.exact_top_derivatives(sm);
         self.previous_rates = PreviousRates { t, value, order };
         self.host_derivatives = HostDerivatives::default();
-        self.current = CurrentMotion::EndOfStep(*end);
-        self.loads = Some(*loads);
-        self.substeps_last_step = n as i32;
         self.time_now = t + h;
-        Some((t + h, end.velocity_mps))
+        let v_end = match &self.out.current {
+            CurrentMotion::EndOfStep(end) => end.velocity_mps,
+            CurrentMotion::FromInputs => self.inputs.velocity_mps,
+        };
+        Some((t + h, v_end))
     }
 
     /// The first time the effective angle leaves the range where the airfoil data are
@@ -906,9 +918,9 @@ impl DynamicStall {
                 return Err(e.into());
             }
             let branch = self.branch();
-            self.states = self.config.at_motion_cached_in(&m, &mut self.mach_cache, branch).fixed_point();
+            self.out.states = self.config.at_motion_cached_in(&m, &mut self.mach_cache, branch).fixed_point();
         }
-        self.loads = None;
+        self.out.loads = None;
         Ok(())
     }
 
@@ -972,7 +984,7 @@ impl DynamicStall {
         let rate = probes.iter().map(|m| ls.fastest_rate_per_s(config, m, cache)).fold(0.0, f64::max);
         let n = Self::substeps(&self.params, h, rate)?;
         let dt = h / n as f64;
-        let mut x = self.states;
+        let mut x = self.out.states;
         for k in 0..n {
             let s0 = k as f64 * dt;
             let mut f = |s: f64, y: &AeroState| {
@@ -993,7 +1005,8 @@ impl DynamicStall {
             ls.loads(config, &m1, &x, cache)
         };
         Self::check_loads(&loads, t)?;
-        self.staged = StagedStep { t, h, sm: *sm, x, loads, n, end: m1 };
+        self.staged = StagedStep { t, h, sm: *sm };
+        *self.next = StepOut { states: x, current: CurrentMotion::EndOfStep(m1), loads: Some(loads), substeps_last_step: n as i32 };
         self.staged_ready = true;
         Ok(())
     }
@@ -1085,11 +1098,11 @@ impl StateFields for DynamicStall {
             v.u32(&mut len)?;
             hist.len = (len as usize).min(crate::kinematics::HISTORY);
         }
-        v.f64s(self.states.as_mut_slice())?;
-        let mut end_of_step = matches!(self.current, CurrentMotion::EndOfStep(_));
+        v.f64s(self.out.states.as_mut_slice())?;
+        let mut end_of_step = matches!(self.out.current, CurrentMotion::EndOfStep(_));
         v.bool(&mut end_of_step)?;
-        self.current = if end_of_step {
-            let mut m = match self.current {
+        self.out.current = if end_of_step {
+            let mut m = match self.out.current {
                 CurrentMotion::EndOfStep(m) => m.to_array(),
                 CurrentMotion::FromInputs => [0.0; 8],
             };
@@ -1098,7 +1111,7 @@ impl StateFields for DynamicStall {
         } else {
             CurrentMotion::FromInputs
         };
-        v.i32(&mut self.substeps_last_step)?;
+        v.i32(&mut self.out.substeps_last_step)?;
         v.bool(&mut self.warned_outside_data)?;
         v.f64(&mut self.time_now)?;
         let mut has_polar = self.config.polar.is_some();
@@ -1153,7 +1166,7 @@ impl StateFields for DynamicStall {
         }
         // ---- end of the version-2 block ----
         if v.reading() {
-            self.loads = None;
+            self.out.loads = None;
         }
         Ok(())
     }
@@ -1190,7 +1203,7 @@ impl Model for DynamicStall {
         if i == idx::MIN_VELOCITY {
             return Ok(self.low_speed.model.min_velocity_mps);
         }
-        let state = |k: usize| self.states[k];
+        let state = |k: usize| self.out.states[k];
         use crate::aero::state as s;
         let second_derivative = match i {
             idx::DER_LIFT_CIRCULATORY_AUX => Some(s::LIFT_CIRCULATORY_AUX),
@@ -1264,13 +1277,13 @@ impl Model for DynamicStall {
         } else if let Some(slot) = real_parameter(&mut self.config, &mut self.params, i) {
             // A parameter changes the loads, not the motion.
             *slot = value;
-            self.loads = None;
+            self.out.loads = None;
         } else if let Some(slot) = self.start_filter_real(i) {
             *slot = value;
             self.inputs_changed();
         } else if i == idx::MIN_VELOCITY {
             self.low_speed.model.min_velocity_mps = value;
-            self.loads = None;
+            self.out.loads = None;
         }
     }
 
@@ -1280,7 +1293,7 @@ impl Model for DynamicStall {
             idx::AIRFOIL => airfoil_code(self.config.airfoil),
             idx::RATES => rates_code(self.rates),
             idx::INITIAL_STATE => initial_state_code(self.start_filter.initial_state),
-            idx::SUBSTEPS => self.substeps_last_step,
+            idx::SUBSTEPS => self.out.substeps_last_step,
             idx::REVERSE_FLOW => match self.low_speed.reverse_flow {
                 ReverseFlow::Error => idx::REVERSE_FLOW_ERROR,
                 ReverseFlow::Handled => idx::REVERSE_FLOW_HANDLED,
@@ -1394,7 +1407,7 @@ impl Model for DynamicStall {
             self.update_discrete_states(log)?;
             if let Err(e) = self.start_states() {
                 self.frozen_stalled = frozen;
-                self.loads = None;
+                self.out.loads = None;
                 return Err(e);
             }
             return Ok(());
@@ -1428,14 +1441,15 @@ impl Model for DynamicStall {
         let i1 = config.at_motion_cached(&m1, cache);
         let stages = [&i0, &im, &i1];
         let n = Self::plan_substeps(&self.params, h, stages)?;
-        let x = Self::integrate(config, cache, &sm, &self.states, stages, n, h);
+        let x = Self::integrate(config, cache, &sm, &self.out.states, stages, n, h);
         Self::check_states(&x, t)?;
         // Written into the record in place, checked there; the record counts only once
         // `staged_ready` is set.
-        let staged = &mut self.staged;
-        staged.loads = stages[2].loads_cached(&x, cache);
-        Self::check_loads(&staged.loads, t)?;
-        (staged.t, staged.h, staged.sm, staged.x, staged.n, staged.end) = (t, h, sm, x, n, m1);
+        let next = &mut *self.next;
+        let loads = next.loads.insert(stages[2].loads_cached(&x, cache));
+        Self::check_loads(loads, t)?;
+        (next.states, next.current, next.substeps_last_step) = (x, CurrentMotion::EndOfStep(m1), n as i32);
+        (self.staged.t, self.staged.h, self.staged.sm) = (t, h, sm);
         self.staged_ready = true;
         Ok(true)
     }
@@ -1443,7 +1457,7 @@ impl Model for DynamicStall {
     fn commit_staged(&mut self, log: &mut dyn Log) {
         let Some((t_end, v_end)) = self.commit() else { return };
         // The end loads are the instance's now; copied only for the warning.
-        if let Some(loads) = self.loads.as_ref().filter(|l| l.outside_credible_range).copied() {
+        if let Some(loads) = self.out.loads.as_ref().filter(|l| l.outside_credible_range).copied() {
             self.warn_once_outside_data(t_end, &loads, log);
         }
         self.note_regime(t_end, v_end, log);
@@ -1460,12 +1474,12 @@ impl Model for DynamicStall {
     }
 
     fn continuous_states(&self, x: &mut [f64]) {
-        x.copy_from_slice(self.states.as_slice());
+        x.copy_from_slice(self.out.states.as_slice());
     }
 
     fn set_continuous_states(&mut self, x: &[f64]) {
-        self.states.copy_from_slice(x);
-        self.loads = None;
+        self.out.states.copy_from_slice(x);
+        self.out.loads = None;
     }
 
     fn set_time(&mut self, t: f64) {
@@ -1542,7 +1556,7 @@ impl Model for DynamicStall {
                 self.low_speed.model.min_velocity_mps
             )));
         }
-        let (dxdot, dy) = self.config.directional_in(&m, &self.states, &dm, &dx, self.branch());
+        let (dxdot, dy) = self.config.directional_in(&m, &self.out.states, &dm, &dx, self.branch());
         for (slot, &i) in out.iter_mut().zip(unknowns) {
             *slot = if let Some(k) = OUTPUT_NAMES.iter().position(|n| *n == name(i)) {
                 dy[k]
@@ -1581,7 +1595,7 @@ impl Model for DynamicStall {
                 ),
             );
             self.frozen_stalled = stalled;
-            self.loads = None;
+            self.out.loads = None;
         }
         // The regime (an output; its warning once per entry, here at events in Model Exchange).
         let before = self.low_speed.regime_last;
@@ -1836,7 +1850,7 @@ mod tests {
         m.set_real(idx::VELOCITY_RATE, -2000.0); // 10 m/s - 2000 m/s2 * 0.01 s < 0
         let e = m.do_step(0.01, 0.01, &mut NoLog).unwrap_err();
         assert!(e.0.starts_with("velocity = "), "{e}");
-        assert_eq!(m.states.map(f64::to_bits), before.states.map(f64::to_bits));
+        assert_eq!(m.out.states.map(f64::to_bits), before.out.states.map(f64::to_bits));
         assert_eq!(m.time_now.to_bits(), before.time_now.to_bits());
         assert_eq!(m.previous_rates, before.previous_rates);
     }
@@ -1867,8 +1881,8 @@ mod tests {
         m.do_step(0.0, 0.01, &mut NoLog).unwrap();
         assert_eq!(m.time_now, 0.01);
         assert_eq!(m.get_integer(idx::SUBSTEPS).unwrap(), 4);
-        assert!(matches!(m.current, CurrentMotion::EndOfStep(e) if e.pitch_rad == 0.1));
-        assert!(m.states.iter().any(|x| *x != 0.0), "a step at 0.1 rad moves the circulation state");
+        assert!(matches!(m.out.current, CurrentMotion::EndOfStep(e) if e.pitch_rad == 0.1));
+        assert!(m.out.states.iter().any(|x| *x != 0.0), "a step at 0.1 rad moves the circulation state");
     }
 
     /// Truth: docs/contract.md (Errors and logging) — leaving the credible range of the
@@ -1910,7 +1924,7 @@ mod tests {
             m.set_real(idx::PITCH, 0.3);
             m.do_step(7.0 * 0.00314, 0.00314, &mut NoLog).unwrap();
         }
-        assert_eq!(a.states.map(f64::to_bits), b.states.map(f64::to_bits));
+        assert_eq!(a.out.states.map(f64::to_bits), b.out.states.map(f64::to_bits));
         let mut c = DynamicStall::new();
         let e = c.restore(&mut Reader::new(&w.bytes[..w.bytes.len() - 3])).unwrap_err();
         assert!(e.0.contains("truncated"), "{e}");
@@ -1948,7 +1962,7 @@ mod tests {
             m.set_real(idx::PITCH, 0.27);
             m.do_step(5.0 * 0.00314, 0.00314, &mut NoLog).unwrap();
         }
-        assert_eq!(a.states.map(f64::to_bits), b.states.map(f64::to_bits));
+        assert_eq!(a.out.states.map(f64::to_bits), b.out.states.map(f64::to_bits));
     }
 
     /// Truth: docs/contract.md (FMU state) — with rates = filtered and the steady start, a
@@ -1971,7 +1985,7 @@ mod tests {
             m.set_real(idx::PITCH, 0.25);
             m.do_step(6.0 * 0.001, 0.001, &mut NoLog).unwrap();
         }
-        assert_eq!(a.states.map(f64::to_bits), b.states.map(f64::to_bits));
+        assert_eq!(a.out.states.map(f64::to_bits), b.out.states.map(f64::to_bits));
         assert_eq!(a.get_real(idx::CL).unwrap().to_bits(), b.get_real(idx::CL).unwrap().to_bits());
     }
 
@@ -1983,7 +1997,7 @@ mod tests {
         for model in [idx::MODEL_PETOT, idx::MODEL_MODIFIED, idx::MODEL_QUASI_STEADY] {
             let m = initialized(|m| m.set_integer(idx::MODEL, model));
             assert_eq!(m.start_filter.initial_state, InitialState::Steady);
-            assert!(m.states.iter().all(|x| x.to_bits() == 0), "{model}: {:?}", m.states);
+            assert!(m.out.states.iter().all(|x| x.to_bits() == 0), "{model}: {:?}", m.out.states);
         }
     }
 }
