@@ -127,9 +127,8 @@ pub struct DynamicStall {
     start_filter: StartAndFilter,
     /// Low speed and reverse flow (issue 14, `src/aero/low_speed.rs`).
     low_speed: LowSpeedState,
-    /// The record `stage_step` writes its step into, field by field in place (a step's loads
-    /// built in a temporary and then moved cost store-forwarding stalls, ≈ 7 % of a blade
-    /// step); meaningful only while `staged_ready` (not state: false between calls).
+    /// The time, step and motion of the step `stage_step` staged (its results are in `next`);
+    /// meaningful only while `staged_ready` (not state: false between calls).
     staged: StagedStep,
     /// true from a successful `stage_step` to the `commit_staged` or `discard_staged` after it.
     staged_ready: bool,
@@ -752,9 +751,9 @@ impl DynamicStall {
         )))
     }
 
-    /// Makes the staged step the instance's: states, the sample history, the rates the
-    /// next step differences against, the motion and loads at the step's end, the time; read
-    /// from the staged record in place (no copy of it).
+    /// Makes the staged step the instance's: its results (states, the motion and loads at the
+    /// step's end, substeps) by swapping `next` into `out`, then the sample history, the rates
+    /// the next step differences against and the time.
     /// Returns the step's end time and speed, or None if nothing was staged.
     fn commit(&mut self) -> Option<(f64, f64)> {
         if !std::mem::replace(&mut self.staged_ready, false) {
@@ -775,6 +774,7 @@ impl DynamicStall {
         self.previous_rates = PreviousRates { t, value, order };
         self.host_derivatives = HostDerivatives::default();
         self.time_now = t + h;
+        // A staged step always ends in EndOfStep; the inputs' speed only keeps this total.
         let v_end = match &self.out.current {
             CurrentMotion::EndOfStep(end) => end.velocity_mps,
             CurrentMotion::FromInputs => self.inputs.velocity_mps,
@@ -1443,8 +1443,8 @@ impl Model for DynamicStall {
         let n = Self::plan_substeps(&self.params, h, stages)?;
         let x = Self::integrate(config, cache, &sm, &self.out.states, stages, n, h);
         Self::check_states(&x, t)?;
-        // Written into the record in place, checked there; the record counts only once
-        // `staged_ready` is set.
+        // The results go straight into `next` (a temporary moved there stalled store forwarding)
+        // and are checked there; `out`, what the instance holds, is untouched until the commit.
         let next = &mut *self.next;
         let loads = next.loads.insert(stages[2].loads_cached(&x, cache));
         Self::check_loads(loads, t)?;
