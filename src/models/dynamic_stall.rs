@@ -102,21 +102,14 @@ pub struct DynamicStall {
     polar_file: String,
     /// The inputs as the host set them (rate inputs included).
     inputs: Motion,
-    host_derivatives: HostDerivatives,
-    previous_rates: PreviousRates,
     /// Past samples of pitch, plunge, velocity for `rates=differentiate`.
     history: [History; 3],
-    /// The states, the motion and loads the outputs are of, and the substeps of the last step.
-    out: Box<StepOut>,
-    /// Where `stage_step` writes the same for the step it stages; `commit_staged` swaps the two
-    /// boxes (a blade's commit then moves a pointer per station, not the ≈ 230 bytes).
-    next: Box<StepOut>,
+    /// What the last step left (states, time, rates, loads; the host's input derivatives
+    /// since), the box the next step is staged in, and whether one is staged.
+    steps: Steps,
     warned_outside_data: bool,
     /// Memo of the Mach-only terms (not state: never changes a result).
     mach_cache: MachCache,
-    /// The current communication point (the time of the current input sample; in Model
-    /// Exchange, the time set last).
-    time_now: f64,
     /// Created for Model Exchange (inputs are the motion at the current time; rates must
     /// be inputs; the stall branch is frozen between events).
     model_exchange: bool,
@@ -127,14 +120,32 @@ pub struct DynamicStall {
     start_filter: StartAndFilter,
     /// Low speed and reverse flow (issue 14, `src/aero/low_speed.rs`).
     low_speed: LowSpeedState,
-    /// The time, step and motion of the step `stage_step` staged (its results are in `next`);
-    /// meaningful only while `staged_ready` (not state: false between calls).
+    /// The time, step and motion of the step `stage_step` staged (its results are in
+    /// `steps.next`); meaningful only while `steps.ready` (not state: false between calls),
+    /// read at the commit only when `steps.commit_more`.
     staged: StagedStep,
-    /// true from a successful `stage_step` to the `commit_staged` or `discard_staged` after it.
-    staged_ready: bool,
 }
 
-/// A checked step, not yet the instance's (with its results in `DynamicStall::next`): what
+/// The step results and the staging flags, together in one aligned block of 32 bytes: a
+/// commit with nothing to record or log touches these alone, one cache line per station of
+/// a blade (`DynamicStall::commit_staged`).
+#[derive(Clone, Debug)]
+#[repr(align(32))]
+struct Steps {
+    /// What the instance holds: the outputs' states, motion and loads, and what the next step
+    /// starts from.
+    out: Box<StepOut>,
+    /// Where `stage_step` writes the same for the step it stages; the commit swaps the two
+    /// boxes (a blade's commit then moves a pointer per station, not the record).
+    next: Box<StepOut>,
+    /// true from a successful `stage_step` to the `commit_staged` or `discard_staged` after it.
+    ready: bool,
+    /// The staged step's commit has more to do than the swap: a rate history or filter to
+    /// advance (`rates` ≠ inputs), the warning outside the credible data, a regime change.
+    commit_more: bool,
+}
+
+/// A checked step, not yet the instance's (with its results in `Steps::next`): what
 /// [`DynamicStall::commit`] makes it, and the messages it logs then (`Model::stage_step`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct StagedStep {
@@ -143,19 +154,36 @@ struct StagedStep {
     sm: StepMotion,
 }
 
-/// What a step leaves for the outputs and the next step: the states, the motion at the step's
-/// end (or the inputs as set since), the loads at it (None until asked for), the substeps taken.
+/// What a step leaves for the outputs and the next step: the states, the time, the exact top
+/// rates for the next backward difference, the motion at the step's end (or the inputs as set
+/// since), the loads at it (None until asked for), the substeps taken — and the input
+/// derivatives the host set since (none when the step is staged). In the order a step reads
+/// them (`repr(C)`): a step in `rates` = inputs reads only the first two lines.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 struct StepOut {
     states: AeroState,
+    previous_rates: PreviousRates,
+    /// The current communication point (the time of the current input sample; in Model
+    /// Exchange, the time set last).
+    time_now: f64,
+    substeps_last_step: i32,
+    host_derivatives: HostDerivatives,
     current: CurrentMotion,
     loads: Option<Loads>,
-    substeps_last_step: i32,
 }
 
 impl StepOut {
     fn new() -> Self {
-        Self { states: AeroState::zeros(), current: CurrentMotion::FromInputs, loads: None, substeps_last_step: 0 }
+        Self {
+            states: AeroState::zeros(),
+            previous_rates: PreviousRates::default(),
+            time_now: 0.0,
+            substeps_last_step: 0,
+            host_derivatives: HostDerivatives::default(),
+            current: CurrentMotion::FromInputs,
+            loads: None,
+        }
     }
 }
 
@@ -390,20 +418,15 @@ impl DynamicStall {
             params,
             polar_file: String::new(),
             inputs,
-            host_derivatives: HostDerivatives::default(),
-            previous_rates: PreviousRates::default(),
             history: [History::default(); 3],
-            out: Box::new(StepOut::new()),
-            next: Box::new(StepOut::new()),
+            steps: Steps { out: Box::new(StepOut::new()), next: Box::new(StepOut::new()), ready: false, commit_more: false },
             warned_outside_data: false,
             mach_cache: MachCache::new(),
-            time_now: 0.0,
             model_exchange: false,
             frozen_stalled: false,
             start_filter,
             low_speed: LowSpeedState::from_start_values(),
             staged: StagedStep::default(),
-            staged_ready: false,
         }
     }
 
@@ -432,10 +455,10 @@ impl DynamicStall {
         self.check_motion(&m)?;
         let branch = self.branch();
         if self.low_speed.applies(m.velocity_mps) {
-            return Ok(self.low_speed.model.derivatives(&self.config, &m, &self.out.states, &mut self.mach_cache, branch));
+            return Ok(self.low_speed.model.derivatives(&self.config, &m, &self.steps.out.states, &mut self.mach_cache, branch));
         }
         let cache = &mut self.mach_cache;
-        Ok(self.config.at_motion_cached_in(&m, cache, branch).derivatives(&self.out.states))
+        Ok(self.config.at_motion_cached_in(&m, cache, branch).derivatives(&self.steps.out.states))
     }
 
     /// The event indicator now: |α_eff| − θd(M) in degrees ([`AeroConfig::stall_margin_deg`]).
@@ -467,7 +490,7 @@ impl DynamicStall {
     }
 
     pub fn states(&self) -> &AeroState {
-        &self.out.states
+        &self.steps.out.states
     }
 
     /// The motion polynomials of a step that starts now at `t`.
@@ -477,7 +500,7 @@ impl DynamicStall {
             let channels = [&mut sm.pitch, &mut sm.plunge, &mut sm.velocity];
             for (k, ch) in channels.into_iter().enumerate() {
                 let (d1, d2) = self.history[k].derivatives(t, ch.value);
-                let hd = &self.host_derivatives;
+                let hd = &self.steps.out.host_derivatives;
                 ch.rate = if hd.set[k][0] { hd.value[k][0] } else { d1 };
                 ch.acc = if hd.set[k][1] { hd.value[k][1] } else { d2 };
             }
@@ -487,7 +510,7 @@ impl DynamicStall {
         // The derivative after the highest exact one, by a backward difference over the
         // previous step: second order in the step instead of first.
         let (top, order) = self.exact_top_derivatives(&sm);
-        let p = &self.previous_rates;
+        let p = &self.steps.out.previous_rates;
         let dt = t - p.t;
         let channels = [&mut sm.pitch, &mut sm.plunge, &mut sm.velocity];
         for (k, ch) in channels.into_iter().enumerate() {
@@ -510,9 +533,9 @@ impl DynamicStall {
         for (k, ch) in channels.into_iter().enumerate() {
             let exact_acc = match self.rates {
                 RatesMode::Inputs => k < 2,
-                RatesMode::Differentiate | RatesMode::Filtered => self.host_derivatives.set[k][1],
+                RatesMode::Differentiate | RatesMode::Filtered => self.steps.out.host_derivatives.set[k][1],
             };
-            let exact_rate = self.rates == RatesMode::Inputs || self.host_derivatives.set[k][0];
+            let exact_rate = self.rates == RatesMode::Inputs || self.steps.out.host_derivatives.set[k][0];
             if exact_acc {
                 top[k] = ch.acc;
                 order[k] = 2;
@@ -527,7 +550,7 @@ impl DynamicStall {
     /// The time of the newest sample, i.e. the instance's current time as the
     /// differentiator knows it (set by `do_step`).
     fn now(&self) -> f64 {
-        self.time_now
+        self.steps.out.time_now
     }
 
     fn motion_now(&self) -> Motion {
@@ -535,7 +558,7 @@ impl DynamicStall {
             // The inputs are the motion at the current time (rates = inputs).
             return self.inputs;
         }
-        match self.out.current {
+        match self.steps.out.current {
             CurrentMotion::EndOfStep(m) => m,
             CurrentMotion::FromInputs => self.step_motion(self.now()).at(0.0),
         }
@@ -550,11 +573,11 @@ impl DynamicStall {
     /// lent, not copied (the getters read one field per value).
     #[inline]
     fn with_loads<T>(&mut self, f: impl FnOnce(&Loads) -> T) -> ModelResult<T> {
-        let l = match &self.out.loads {
+        let l = match &self.steps.out.loads {
             Some(l) => l,
             None => {
                 let l = self.compute_loads()?;
-                self.out.loads.insert(l)
+                self.steps.out.loads.insert(l)
             }
         };
         Ok(f(l))
@@ -567,9 +590,9 @@ impl DynamicStall {
         let branch = self.branch();
         let cache = &mut self.mach_cache;
         let mut l = if self.low_speed.applies(m.velocity_mps) {
-            self.low_speed.model.loads(&self.config, &m, &self.out.states, cache)
+            self.low_speed.model.loads(&self.config, &m, &self.steps.out.states, cache)
         } else {
-            self.config.at_motion_cached_in(&m, cache, branch).loads_cached(&self.out.states, cache)
+            self.config.at_motion_cached_in(&m, cache, branch).loads_cached(&self.steps.out.states, cache)
         };
         if self.model_exchange {
             // A discrete state of Model Exchange: changes at events only.
@@ -579,8 +602,8 @@ impl DynamicStall {
     }
 
     fn inputs_changed(&mut self) {
-        self.out.current = CurrentMotion::FromInputs;
-        self.out.loads = None;
+        self.steps.out.current = CurrentMotion::FromInputs;
+        self.steps.out.loads = None;
     }
 }
 
@@ -751,16 +774,52 @@ impl DynamicStall {
         )))
     }
 
-    /// Makes the staged step the instance's: its results (states, the motion and loads at the
-    /// step's end, substeps) by swapping `next` into `out`, then the sample history, the rates
-    /// the next step differences against and the time.
-    /// Returns the step's end time and speed, or None if nothing was staged.
-    fn commit(&mut self) -> Option<(f64, f64)> {
-        if !std::mem::replace(&mut self.staged_ready, false) {
-            return None;
+    /// Completes the staging of a checked step of `h` from `t` with motion `sm`, whose states,
+    /// end motion, loads and substeps are in `steps.next` already: there too the time at its
+    /// end, the exact top rates the next step differences against and no host derivatives
+    /// yet; the step in `staged`; and whether its commit has more to do than the swap.
+    fn finish_staging(&mut self, t: f64, h: f64, sm: StepMotion) {
+        let (value, order) = self.exact_top_derivatives(&sm);
+        let next = &mut *self.steps.next;
+        next.previous_rates = PreviousRates { t, value, order };
+        next.time_now = t + h;
+        next.host_derivatives = HostDerivatives::default();
+        let v_end = Self::end_velocity(next, &self.inputs);
+        let warn = next.loads.as_ref().is_some_and(|l| l.outside_credible_range) && !self.warned_outside_data;
+        self.steps.commit_more = self.rates != RatesMode::Inputs
+            || warn
+            || self.low_speed.regime(v_end) != self.low_speed.regime_last;
+        (self.staged.t, self.staged.h, self.staged.sm) = (t, h, sm);
+        self.steps.ready = true;
+    }
+
+    /// The speed at the end of the step `out` holds (a staged step always ends in EndOfStep;
+    /// the inputs' speed only keeps this total).
+    fn end_velocity(out: &StepOut, inputs: &Motion) -> f64 {
+        match &out.current {
+            CurrentMotion::EndOfStep(end) => end.velocity_mps,
+            CurrentMotion::FromInputs => inputs.velocity_mps,
         }
-        let StagedStep { t, h, ref sm } = self.staged;
-        std::mem::swap(&mut self.out, &mut self.next);
+    }
+
+    /// Makes the staged step the instance's: its results (states, time, rates, the motion and
+    /// loads at the step's end, substeps) by swapping `next` into `out`; then, if
+    /// `steps.commit_more` says there is any, the rest: the sample history or the rate filter,
+    /// the warning outside the credible data, the regime. Nothing if no step is staged.
+    fn commit(&mut self, log: &mut dyn Log) {
+        if !std::mem::replace(&mut self.steps.ready, false) {
+            return;
+        }
+        std::mem::swap(&mut self.steps.out, &mut self.steps.next);
+        if self.steps.commit_more {
+            self.commit_more(log);
+        }
+    }
+
+    /// What `commit` does beyond the swap, when `steps.commit_more` (set by `finish_staging`).
+    #[inline(never)]
+    fn commit_more(&mut self, log: &mut dyn Log) {
+        let StagedStep { t, ref sm, .. } = self.staged;
         if self.rates == RatesMode::Differentiate {
             let values = [sm.pitch.value, sm.plunge.value, sm.velocity.value];
             for (hist, v) in self.history.iter_mut().zip(values) {
@@ -770,16 +829,12 @@ impl DynamicStall {
         if self.rates == RatesMode::Filtered {
             self.start_filter.filter = self.filter_at(t);
         }
-        let (value, order) = self.exact_top_derivatives(sm);
-        self.previous_rates = PreviousRates { t, value, order };
-        self.host_derivatives = HostDerivatives::default();
-        self.time_now = t + h;
-        // A staged step always ends in EndOfStep; the inputs' speed only keeps this total.
-        let v_end = match &self.out.current {
-            CurrentMotion::EndOfStep(end) => end.velocity_mps,
-            CurrentMotion::FromInputs => self.inputs.velocity_mps,
-        };
-        Some((t + h, v_end))
+        let t_end = self.steps.out.time_now;
+        // The end loads are the instance's now; copied only for the warning.
+        if let Some(loads) = self.steps.out.loads.as_ref().filter(|l| l.outside_credible_range).copied() {
+            self.warn_once_outside_data(t_end, &loads, log);
+        }
+        self.note_regime(t_end, Self::end_velocity(&self.steps.out, &self.inputs), log);
     }
 
     /// The first time the effective angle leaves the range where the airfoil data are
@@ -894,7 +949,7 @@ impl DynamicStall {
     fn filtered_rates(&self, t: f64, sm: &mut StepMotion) {
         let filter = self.filter_at(t);
         let omega = crate::rate_filter::angular(self.start_filter.rate_filter_hz);
-        let hd = &self.host_derivatives;
+        let hd = &self.steps.out.host_derivatives;
         let channels = [&mut sm.pitch, &mut sm.plunge, &mut sm.velocity];
         for (k, ch) in channels.into_iter().enumerate() {
             let (rate, acc) = filter.channels[k].rates(omega);
@@ -909,7 +964,7 @@ impl DynamicStall {
     fn start_states(&mut self) -> ModelResult<()> {
         let before = self.start_filter.filter;
         if self.rates == RatesMode::Filtered {
-            self.start_filter.filter = RateFilter::at_rest(self.time_now, self.samples());
+            self.start_filter.filter = RateFilter::at_rest(self.steps.out.time_now, self.samples());
         }
         if self.start_filter.initial_state == InitialState::Steady {
             let m = self.motion_now();
@@ -918,9 +973,9 @@ impl DynamicStall {
                 return Err(e.into());
             }
             let branch = self.branch();
-            self.out.states = self.config.at_motion_cached_in(&m, &mut self.mach_cache, branch).fixed_point();
+            self.steps.out.states = self.config.at_motion_cached_in(&m, &mut self.mach_cache, branch).fixed_point();
         }
-        self.out.loads = None;
+        self.steps.out.loads = None;
         Ok(())
     }
 
@@ -984,7 +1039,7 @@ impl DynamicStall {
         let rate = probes.iter().map(|m| ls.fastest_rate_per_s(config, m, cache)).fold(0.0, f64::max);
         let n = Self::substeps(&self.params, h, rate)?;
         let dt = h / n as f64;
-        let mut x = self.out.states;
+        let mut x = self.steps.out.states;
         for k in 0..n {
             let s0 = k as f64 * dt;
             let mut f = |s: f64, y: &AeroState| {
@@ -1005,9 +1060,10 @@ impl DynamicStall {
             ls.loads(config, &m1, &x, cache)
         };
         Self::check_loads(&loads, t)?;
-        self.staged = StagedStep { t, h, sm: *sm };
-        *self.next = StepOut { states: x, current: CurrentMotion::EndOfStep(m1), loads: Some(loads), substeps_last_step: n as i32 };
-        self.staged_ready = true;
+        let next = &mut *self.steps.next;
+        (next.states, next.current, next.loads, next.substeps_last_step) =
+            (x, CurrentMotion::EndOfStep(m1), Some(loads), n as i32);
+        self.finish_staging(t, h, *sm);
         Ok(())
     }
 
@@ -1077,14 +1133,14 @@ impl StateFields for DynamicStall {
                 v.f64(x)?;
             }
         }
-        let hd = &mut self.host_derivatives;
+        let hd = &mut self.steps.out.host_derivatives;
         for (values, set) in hd.value.iter_mut().zip(hd.set.iter_mut()) {
             for (x, is_set) in values.iter_mut().zip(set.iter_mut()) {
                 v.f64(x)?;
                 v.bool(is_set)?;
             }
         }
-        let pr = &mut self.previous_rates;
+        let pr = &mut self.steps.out.previous_rates;
         v.f64(&mut pr.t)?;
         v.f64s(&mut pr.value)?;
         for o in pr.order.iter_mut() {
@@ -1098,11 +1154,11 @@ impl StateFields for DynamicStall {
             v.u32(&mut len)?;
             hist.len = (len as usize).min(crate::kinematics::HISTORY);
         }
-        v.f64s(self.out.states.as_mut_slice())?;
-        let mut end_of_step = matches!(self.out.current, CurrentMotion::EndOfStep(_));
+        v.f64s(self.steps.out.states.as_mut_slice())?;
+        let mut end_of_step = matches!(self.steps.out.current, CurrentMotion::EndOfStep(_));
         v.bool(&mut end_of_step)?;
-        self.out.current = if end_of_step {
-            let mut m = match self.out.current {
+        self.steps.out.current = if end_of_step {
+            let mut m = match self.steps.out.current {
                 CurrentMotion::EndOfStep(m) => m.to_array(),
                 CurrentMotion::FromInputs => [0.0; 8],
             };
@@ -1111,9 +1167,9 @@ impl StateFields for DynamicStall {
         } else {
             CurrentMotion::FromInputs
         };
-        v.i32(&mut self.out.substeps_last_step)?;
+        v.i32(&mut self.steps.out.substeps_last_step)?;
         v.bool(&mut self.warned_outside_data)?;
-        v.f64(&mut self.time_now)?;
+        v.f64(&mut self.steps.out.time_now)?;
         let mut has_polar = self.config.polar.is_some();
         v.bool(&mut has_polar)?;
         if has_polar {
@@ -1166,7 +1222,7 @@ impl StateFields for DynamicStall {
         }
         // ---- end of the version-2 block ----
         if v.reading() {
-            self.out.loads = None;
+            self.steps.out.loads = None;
         }
         Ok(())
     }
@@ -1203,7 +1259,7 @@ impl Model for DynamicStall {
         if i == idx::MIN_VELOCITY {
             return Ok(self.low_speed.model.min_velocity_mps);
         }
-        let state = |k: usize| self.out.states[k];
+        let state = |k: usize| self.steps.out.states[k];
         use crate::aero::state as s;
         let second_derivative = match i {
             idx::DER_LIFT_CIRCULATORY_AUX => Some(s::LIFT_CIRCULATORY_AUX),
@@ -1277,13 +1333,13 @@ impl Model for DynamicStall {
         } else if let Some(slot) = real_parameter(&mut self.config, &mut self.params, i) {
             // A parameter changes the loads, not the motion.
             *slot = value;
-            self.out.loads = None;
+            self.steps.out.loads = None;
         } else if let Some(slot) = self.start_filter_real(i) {
             *slot = value;
             self.inputs_changed();
         } else if i == idx::MIN_VELOCITY {
             self.low_speed.model.min_velocity_mps = value;
-            self.out.loads = None;
+            self.steps.out.loads = None;
         }
     }
 
@@ -1293,7 +1349,7 @@ impl Model for DynamicStall {
             idx::AIRFOIL => airfoil_code(self.config.airfoil),
             idx::RATES => rates_code(self.rates),
             idx::INITIAL_STATE => initial_state_code(self.start_filter.initial_state),
-            idx::SUBSTEPS => self.out.substeps_last_step,
+            idx::SUBSTEPS => self.steps.out.substeps_last_step,
             idx::REVERSE_FLOW => match self.low_speed.reverse_flow {
                 ReverseFlow::Error => idx::REVERSE_FLOW_ERROR,
                 ReverseFlow::Handled => idx::REVERSE_FLOW_HANDLED,
@@ -1346,8 +1402,8 @@ impl Model for DynamicStall {
     fn set_input_derivative(&mut self, i: usize, order: i32, value: f64) {
         if let (Some(k), 1..=2) = (channel_of(i), order) {
             let o = (order - 1) as usize;
-            self.host_derivatives.value[k][o] = value;
-            self.host_derivatives.set[k][o] = true;
+            self.steps.out.host_derivatives.value[k][o] = value;
+            self.steps.out.host_derivatives.set[k][o] = true;
             self.inputs_changed();
         }
     }
@@ -1383,7 +1439,7 @@ impl Model for DynamicStall {
                 "airfoil = naca23010: Appendix II gives linear data only; the stall states stay at zero",
             );
         }
-        self.time_now = start_time;
+        self.steps.out.time_now = start_time;
         self.inputs_changed();
         Ok(())
     }
@@ -1407,7 +1463,7 @@ impl Model for DynamicStall {
             self.update_discrete_states(log)?;
             if let Err(e) = self.start_states() {
                 self.frozen_stalled = frozen;
-                self.out.loads = None;
+                self.steps.out.loads = None;
                 return Err(e);
             }
             return Ok(());
@@ -1423,7 +1479,7 @@ impl Model for DynamicStall {
 
     fn stage_step(&mut self, t: f64, h: f64) -> ModelResult<bool> {
         // Decide, integrate and check on copies; the instance changes only in `commit_staged`.
-        self.staged_ready = false;
+        self.steps.ready = false;
         let sm = self.step_motion(t);
         if self.low_speed.reverse_flow == ReverseFlow::Handled
             && Self::lowest_velocity(&sm, h).1 < self.low_speed.model.min_velocity_mps
@@ -1441,30 +1497,24 @@ impl Model for DynamicStall {
         let i1 = config.at_motion_cached(&m1, cache);
         let stages = [&i0, &im, &i1];
         let n = Self::plan_substeps(&self.params, h, stages)?;
-        let x = Self::integrate(config, cache, &sm, &self.out.states, stages, n, h);
+        let x = Self::integrate(config, cache, &sm, &self.steps.out.states, stages, n, h);
         Self::check_states(&x, t)?;
         // The results go straight into `next` (a temporary moved there stalled store forwarding)
         // and are checked there; `out`, what the instance holds, is untouched until the commit.
-        let next = &mut *self.next;
+        let next = &mut *self.steps.next;
         let loads = next.loads.insert(stages[2].loads_cached(&x, cache));
         Self::check_loads(loads, t)?;
         (next.states, next.current, next.substeps_last_step) = (x, CurrentMotion::EndOfStep(m1), n as i32);
-        (self.staged.t, self.staged.h, self.staged.sm) = (t, h, sm);
-        self.staged_ready = true;
+        self.finish_staging(t, h, sm);
         Ok(true)
     }
 
     fn commit_staged(&mut self, log: &mut dyn Log) {
-        let Some((t_end, v_end)) = self.commit() else { return };
-        // The end loads are the instance's now; copied only for the warning.
-        if let Some(loads) = self.out.loads.as_ref().filter(|l| l.outside_credible_range).copied() {
-            self.warn_once_outside_data(t_end, &loads, log);
-        }
-        self.note_regime(t_end, v_end, log);
+        self.commit(log);
     }
 
     fn discard_staged(&mut self) {
-        self.staged_ready = false;
+        self.steps.ready = false;
     }
 
     state_methods!();
@@ -1474,16 +1524,16 @@ impl Model for DynamicStall {
     }
 
     fn continuous_states(&self, x: &mut [f64]) {
-        x.copy_from_slice(self.out.states.as_slice());
+        x.copy_from_slice(self.steps.out.states.as_slice());
     }
 
     fn set_continuous_states(&mut self, x: &[f64]) {
-        self.out.states.copy_from_slice(x);
-        self.out.loads = None;
+        self.steps.out.states.copy_from_slice(x);
+        self.steps.out.loads = None;
     }
 
     fn set_time(&mut self, t: f64) {
-        self.time_now = t;
+        self.steps.out.time_now = t;
     }
 
     fn derivatives(&mut self, dx: &mut [f64]) -> ModelResult<()> {
@@ -1556,7 +1606,7 @@ impl Model for DynamicStall {
                 self.low_speed.model.min_velocity_mps
             )));
         }
-        let (dxdot, dy) = self.config.directional_in(&m, &self.out.states, &dm, &dx, self.branch());
+        let (dxdot, dy) = self.config.directional_in(&m, &self.steps.out.states, &dm, &dx, self.branch());
         for (slot, &i) in out.iter_mut().zip(unknowns) {
             *slot = if let Some(k) = OUTPUT_NAMES.iter().position(|n| *n == name(i)) {
                 dy[k]
@@ -1590,16 +1640,16 @@ impl Model for DynamicStall {
                 &format!(
                     "t = {} s: stalled = {stalled} (|alpha_eff| - theta_d = {margin:.3e} deg): the stall equations \
                      switch {}",
-                    self.time_now,
+                    self.steps.out.time_now,
                     if stalled { "on" } else { "off" }
                 ),
             );
             self.frozen_stalled = stalled;
-            self.out.loads = None;
+            self.steps.out.loads = None;
         }
         // The regime (an output; its warning once per entry, here at events in Model Exchange).
         let before = self.low_speed.regime_last;
-        self.note_regime(self.time_now, self.motion_now().velocity_mps, log);
+        self.note_regime(self.steps.out.time_now, self.motion_now().velocity_mps, log);
         Ok(changed || self.low_speed.regime_last != before)
     }
 }
@@ -1850,9 +1900,9 @@ mod tests {
         m.set_real(idx::VELOCITY_RATE, -2000.0); // 10 m/s - 2000 m/s2 * 0.01 s < 0
         let e = m.do_step(0.01, 0.01, &mut NoLog).unwrap_err();
         assert!(e.0.starts_with("velocity = "), "{e}");
-        assert_eq!(m.out.states.map(f64::to_bits), before.out.states.map(f64::to_bits));
-        assert_eq!(m.time_now.to_bits(), before.time_now.to_bits());
-        assert_eq!(m.previous_rates, before.previous_rates);
+        assert_eq!(m.steps.out.states.map(f64::to_bits), before.steps.out.states.map(f64::to_bits));
+        assert_eq!(m.steps.out.time_now.to_bits(), before.steps.out.time_now.to_bits());
+        assert_eq!(m.steps.out.previous_rates, before.steps.out.previous_rates);
     }
 
     /// Truth: the generic RK4 (`ode::rk4_step_frozen`) of zero slopes, the quasi-steady
@@ -1879,10 +1929,10 @@ mod tests {
         let mut m = initialized(|m| m.set_integer(idx::RATES, idx::RATES_INPUTS));
         m.set_real(idx::PITCH, 0.1);
         m.do_step(0.0, 0.01, &mut NoLog).unwrap();
-        assert_eq!(m.time_now, 0.01);
+        assert_eq!(m.steps.out.time_now, 0.01);
         assert_eq!(m.get_integer(idx::SUBSTEPS).unwrap(), 4);
-        assert!(matches!(m.out.current, CurrentMotion::EndOfStep(e) if e.pitch_rad == 0.1));
-        assert!(m.out.states.iter().any(|x| *x != 0.0), "a step at 0.1 rad moves the circulation state");
+        assert!(matches!(m.steps.out.current, CurrentMotion::EndOfStep(e) if e.pitch_rad == 0.1));
+        assert!(m.steps.out.states.iter().any(|x| *x != 0.0), "a step at 0.1 rad moves the circulation state");
     }
 
     /// Truth: docs/contract.md (Errors and logging) — leaving the credible range of the
@@ -1924,11 +1974,11 @@ mod tests {
             m.set_real(idx::PITCH, 0.3);
             m.do_step(7.0 * 0.00314, 0.00314, &mut NoLog).unwrap();
         }
-        assert_eq!(a.out.states.map(f64::to_bits), b.out.states.map(f64::to_bits));
+        assert_eq!(a.steps.out.states.map(f64::to_bits), b.steps.out.states.map(f64::to_bits));
         let mut c = DynamicStall::new();
         let e = c.restore(&mut Reader::new(&w.bytes[..w.bytes.len() - 3])).unwrap_err();
         assert!(e.0.contains("truncated"), "{e}");
-        assert_eq!(c.time_now, 0.0);
+        assert_eq!(c.steps.out.time_now, 0.0);
     }
 
     /// The bytes of the block that state version 2 added (docs/contract.md, FMU state):
@@ -1962,7 +2012,7 @@ mod tests {
             m.set_real(idx::PITCH, 0.27);
             m.do_step(5.0 * 0.00314, 0.00314, &mut NoLog).unwrap();
         }
-        assert_eq!(a.out.states.map(f64::to_bits), b.out.states.map(f64::to_bits));
+        assert_eq!(a.steps.out.states.map(f64::to_bits), b.steps.out.states.map(f64::to_bits));
     }
 
     /// Truth: docs/contract.md (FMU state) — with rates = filtered and the steady start, a
@@ -1985,7 +2035,7 @@ mod tests {
             m.set_real(idx::PITCH, 0.25);
             m.do_step(6.0 * 0.001, 0.001, &mut NoLog).unwrap();
         }
-        assert_eq!(a.out.states.map(f64::to_bits), b.out.states.map(f64::to_bits));
+        assert_eq!(a.steps.out.states.map(f64::to_bits), b.steps.out.states.map(f64::to_bits));
         assert_eq!(a.get_real(idx::CL).unwrap().to_bits(), b.get_real(idx::CL).unwrap().to_bits());
     }
 
@@ -1997,7 +2047,7 @@ mod tests {
         for model in [idx::MODEL_PETOT, idx::MODEL_MODIFIED, idx::MODEL_QUASI_STEADY] {
             let m = initialized(|m| m.set_integer(idx::MODEL, model));
             assert_eq!(m.start_filter.initial_state, InitialState::Steady);
-            assert!(m.out.states.iter().all(|x| x.to_bits() == 0), "{model}: {:?}", m.out.states);
+            assert!(m.steps.out.states.iter().all(|x| x.to_bits() == 0), "{model}: {:?}", m.steps.out.states);
         }
     }
 }

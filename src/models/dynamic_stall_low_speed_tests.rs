@@ -54,7 +54,7 @@ fn run(m: &mut DynamicStall, theta: f64, v: impl Fn(f64) -> (f64, f64), n: usize
         let s = Sample { v: 0.0, cl: g(idx::CL), cm: g(idx::CM), cd: g(idx::CD), lift: g(idx::LIFT), regime: 0 };
         let (v1, _) = v(t + h);
         out.push(Sample { v: v1, regime: m.get_integer(idx::REGIME).unwrap(), ..s });
-        assert!(m.out.states.iter().all(|x| x.is_finite()));
+        assert!(m.steps.out.states.iter().all(|x| x.is_finite()));
     }
     out
 }
@@ -161,7 +161,7 @@ fn sign_flips_within_one_step() {
             assert_eq!(m.get_integer(idx::REGIME).unwrap(), 2);
             assert!(cl.abs() <= clb + 1e-12, "{cl}");
         }
-        assert!(m.out.states.iter().all(|x| x.is_finite()));
+        assert!(m.steps.out.states.iter().all(|x| x.is_finite()));
         // max_step 0.00314 s: 16 substeps for 0.05 s; the rates at |V| ≤ 5 m/s are slower.
         assert!(m.get_integer(idx::SUBSTEPS).unwrap() <= 16);
     }
@@ -236,8 +236,8 @@ fn reverse_flow_error_refuses_and_non_finite_is_refused_always() {
             let e = m.do_step(0.01, 0.01, &mut NoLog).unwrap_err();
             assert!(e.0.starts_with("velocity = "), "{e}");
             assert!(e.0.contains(&format!("{v}")), "{e}");
-            assert_eq!(m.out.states.map(f64::to_bits), before.out.states.map(f64::to_bits));
-            assert_eq!(m.time_now.to_bits(), before.time_now.to_bits());
+            assert_eq!(m.steps.out.states.map(f64::to_bits), before.steps.out.states.map(f64::to_bits));
+            assert_eq!(m.steps.out.time_now.to_bits(), before.steps.out.time_now.to_bits());
         }
     }
     let m = initialized(|_| {});
@@ -269,7 +269,7 @@ fn states_restore_across_regimes_bit_for_bit() {
                 m.do_step(k as f64 * 0.01, 0.01, &mut NoLog).unwrap();
             }
             assert_eq!(a.get_real(idx::CL).unwrap().to_bits(), b.get_real(idx::CL).unwrap().to_bits());
-            assert_eq!(a.out.states.map(f64::to_bits), b.out.states.map(f64::to_bits));
+            assert_eq!(a.steps.out.states.map(f64::to_bits), b.steps.out.states.map(f64::to_bits));
             assert_eq!(a.get_integer(idx::REGIME).unwrap(), b.get_integer(idx::REGIME).unwrap());
         }
     }
