@@ -94,36 +94,39 @@ struct SlaveParameters {
     polar_zero_lift_rad: f64,
 }
 
+/// The fields in the order a step reads them (`repr(C)`): those a Co-Simulation step reads
+/// with `rates` = inputs first, in about eleven cache lines, the rest after them. A blade of
+/// many stations does not fit the first-level cache, and a step then fetches only these.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct DynamicStall {
-    config: AeroConfig,
-    rates: RatesMode,
-    params: SlaveParameters,
-    polar_file: String,
-    /// The inputs as the host set them (rate inputs included).
-    inputs: Motion,
-    /// Past samples of pitch, plunge, velocity for `rates=differentiate`.
-    history: [History; 3],
     /// What the last step left (states, time, rates, loads; the host's input derivatives
     /// since), the box the next step is staged in, and whether one is staged.
     steps: Steps,
-    warned_outside_data: bool,
-    /// Memo of the Mach-only terms (not state: never changes a result).
-    mach_cache: MachCache,
+    rates: RatesMode,
     /// Created for Model Exchange (inputs are the motion at the current time; rates must
     /// be inputs; the stall branch is frozen between events).
     model_exchange: bool,
     /// Model Exchange: the discrete state `stalled`, the branch of the stall switch frozen
     /// at the last event (fmi2NewDiscreteStates); the derivatives and outputs use it.
     frozen_stalled: bool,
-    /// `initial_state` and the rate filter (issue 16).
-    start_filter: StartAndFilter,
+    warned_outside_data: bool,
+    /// The inputs as the host set them (rate inputs included).
+    inputs: Motion,
+    params: SlaveParameters,
     /// Low speed and reverse flow (issue 14, `src/aero/low_speed.rs`).
     low_speed: LowSpeedState,
-    /// The time, step and motion of the step `stage_step` staged (its results are in
-    /// `steps.next`); meaningful only while `steps.ready` (not state: false between calls),
-    /// read at the commit only when `steps.commit_more`.
+    config: AeroConfig,
+    /// Memo of the Mach-only terms (not state: never changes a result).
+    mach_cache: MachCache,
+    /// `initial_state` and the rate filter (issue 16).
+    start_filter: StartAndFilter,
+    /// Past samples of pitch, plunge, velocity for `rates=differentiate`.
+    history: [History; 3],
+    /// The time and motion of the step `stage_step` staged, written and read (at the commit)
+    /// only when `rates` ≠ inputs; meaningful only while `steps.ready` (not state).
     staged: StagedStep,
+    polar_file: String,
 }
 
 /// The step results and the staging flags, together in one aligned block of 32 bytes: a
@@ -145,12 +148,12 @@ struct Steps {
     commit_more: bool,
 }
 
-/// A checked step, not yet the instance's (with its results in `Steps::next`): what
-/// [`DynamicStall::commit`] makes it, and the messages it logs then (`Model::stage_step`).
+/// Of a checked step, not yet the instance's (its results are in `Steps::next`), what its
+/// commit needs beyond them when `rates` ≠ inputs: the sample time and the step's motion,
+/// for the rate history or the filter ([`DynamicStall::commit`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct StagedStep {
     t: f64,
-    h: f64,
     sm: StepMotion,
 }
 
@@ -789,7 +792,10 @@ impl DynamicStall {
         self.steps.commit_more = self.rates != RatesMode::Inputs
             || warn
             || self.low_speed.regime(v_end) != self.low_speed.regime_last;
-        (self.staged.t, self.staged.h, self.staged.sm) = (t, h, sm);
+        // Read only by `commit_more`, and there only for the history or the filter.
+        if self.rates != RatesMode::Inputs {
+            self.staged = StagedStep { t, sm };
+        }
         self.steps.ready = true;
     }
 
@@ -819,7 +825,7 @@ impl DynamicStall {
     /// What `commit` does beyond the swap, when `steps.commit_more` (set by `finish_staging`).
     #[inline(never)]
     fn commit_more(&mut self, log: &mut dyn Log) {
-        let StagedStep { t, ref sm, .. } = self.staged;
+        let StagedStep { t, ref sm } = self.staged;
         if self.rates == RatesMode::Differentiate {
             let values = [sm.pitch.value, sm.plunge.value, sm.velocity.value];
             for (hist, v) in self.history.iter_mut().zip(values) {
