@@ -197,7 +197,9 @@ fn a_rotor_section_through_the_reverse_flow_region_is_periodic_and_bounded() {
 
 /// Truth: docs/low-speed.md — the `regime` output is 0, 1, 2 by the thresholds ±min_velocity
 /// and a warning naming the time and the velocity is logged once per entry into the
-/// low-speed and reverse regimes (not at every step spent there).
+/// low-speed and reverse regimes (not at every step spent there). With rates = inputs
+/// (`initialized`), where a commit does more than swap only when the regime changes: the
+/// return to normal at 3 m/s must still be noted, or the entry at 1 m/s would not be warned.
 #[test]
 fn the_regime_output_and_one_warning_per_entry() {
     let mut m = initialized(|m| m.set_real(idx::MIN_VELOCITY, 2.0));
