@@ -744,11 +744,14 @@ impl DynamicStall {
             // The common case: one substep per communication step, its stages already built.
             i0.rk4_step_to(im, i1, x, h)
         } else {
-            // Each substep starts from the model at the previous one's end.
+            // Each substep starts from the model at the previous one's end. With one substep
+            // (one split at the stall angle) it ends at s = 0 + h = h exactly, where the step's
+            // end instant `i1` was built already; with more, (n - 1) dt + dt need not be h.
             let dt = h / n as f64;
+            let end = if n == 1 { Some(i1) } else { None };
             let (mut x, mut start) = (*x, *i0);
             for k in 0..n {
-                (x, start) = Self::substep(config, cache, sm, &x, start, k as f64 * dt, dt);
+                (x, start) = Self::substep(config, cache, sm, &x, start, end, k as f64 * dt, dt);
             }
             x
         }
@@ -890,29 +893,39 @@ impl DynamicStall {
     /// Integrates the states over `[s0, s0 + dt]` of the step, with one RK4 step, or
     /// two if |alpha_eff| crosses the static stall angle inside it: the static data have
     /// a kink there, and a step that ends on it keeps RK4's accuracy. `start` is the model
-    /// at `s0` (the previous substep's end); returns the states and the model at the end.
+    /// at `s0` (the previous substep's end), `end` the model at `s0 + dt` if the caller has it
+    /// (built at that same motion: the same instant); returns the states and the model at the end.
+    #[allow(clippy::too_many_arguments)]
     fn substep<'c>(
         config: &'c AeroConfig,
         cache: &mut MachCache,
         sm: &StepMotion,
         x: &AeroState,
         start: AeroInstant<'c>,
+        end: Option<&AeroInstant<'c>>,
         s0: f64,
         dt: f64,
     ) -> (AeroState, AeroInstant<'c>) {
-        let (m0, m1) = (sm.at(s0), sm.at(s0 + dt));
+        let m0 = sm.at(s0);
+        let m1 = match end {
+            Some(e) => *e.motion(),
+            None => sm.at(s0 + dt),
+        };
         let split = config.stall_crossing_fraction(&m0, &m1).filter(|f| *f > 1e-6 && *f < 1.0 - 1e-6);
-        let mut one = |x: &AeroState, i0: AeroInstant<'c>, a: f64, b: f64| {
+        let mut one = |x: &AeroState, i0: AeroInstant<'c>, a: f64, b: f64, known: Option<&AeroInstant<'c>>| {
             let im = config.at_motion_cached(&sm.at(0.5 * (a + b)), cache);
-            let i1 = config.at_motion_cached(&sm.at(b), cache);
+            let i1 = match known {
+                Some(e) => *e,
+                None => config.at_motion_cached(&sm.at(b), cache),
+            };
             (i0.rk4_step_to(&im, &i1, x, b - a), i1)
         };
         match split {
-            None => one(x, start, s0, s0 + dt),
+            None => one(x, start, s0, s0 + dt, end),
             Some(f) => {
                 let sc = s0 + f * dt;
-                let (y, crossing) = one(x, start, s0, sc);
-                one(&y, crossing, sc, s0 + dt)
+                let (y, crossing) = one(x, start, s0, sc, None);
+                one(&y, crossing, sc, s0 + dt, end)
             }
         }
     }
