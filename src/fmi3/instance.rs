@@ -252,6 +252,13 @@ impl Float64Slot {
     const OTHER: u32 = u32::MAX;
 }
 
+/// Whether every value is finite, without stopping at the first that is not: no branch per
+/// value, so that the compiler checks several at once (a blade's Set passes ≈ 1,000 values).
+#[inline]
+fn all_finite(xs: &[f64]) -> bool {
+    xs.iter().fold(true, |ok, x| ok & x.is_finite())
+}
+
 /// The [`Float64Slot`]s of an instance, by value reference: a table variable where
 /// [`Instance::resolve`] finds it as a Float64 one.
 fn float64_slots(fmi3: &Fmi3Description, set_rules: &[fmi_common::SetRule]) -> Vec<Float64Slot> {
@@ -768,7 +775,7 @@ impl Instance {
             }
             let size = if s.per_station { n } else { 1 };
             match values.get(needed..needed + size) {
-                Some(xs) if xs.iter().all(|x| x.is_finite()) => needed += size,
+                Some(xs) if all_finite(xs) => needed += size,
                 _ => return false,
             }
         }
